@@ -1,0 +1,82 @@
+"""Material of the flowing mixture (Denlinger & Iverson 2001, Table 1) and its derived coefficients."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields
+
+EARTH_PRESSURE_MODES = ("switching", "active", "passive", "isotropic")
+
+
+def _check_range(name: str, value: float, lo: float, hi: float, lo_open=False, hi_open=False) -> float:
+    value = float(value)
+    bad = not math.isfinite(value) or value < lo or value > hi or (lo_open and value == lo) or \
+        (hi_open and value == hi)
+    if bad:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        raise ValueError(f"{name} must lie in {left}{lo:g}, {hi:g}{right}, got {value!r}")
+    return value
+
+
+def _param(default, units, lo, hi, doc, lo_open=False, hi_open=False):
+    return field(default=default, metadata=dict(units=units, range=(lo, hi), lo_open=lo_open, hi_open=hi_open,
+                                                doc=doc))
+
+
+@dataclass(frozen=True)
+class Material:
+    """A variably fluidized Coulomb mixture.
+
+    Every numeric field carries its units, allowed range and meaning in its ``metadata``; they are checked on
+    construction and a violation raises ``ValueError`` naming the field.
+
+    ``earth_pressure`` chooses the lateral stress coefficient k: ``"switching"`` (the model: active where the flow
+    extends, passive where it compresses, 1 where the divergence vanishes or the cell is at rest), or one fixed
+    value everywhere (``"active"``, ``"passive"``, ``"isotropic"`` = 1), used by verification runs.
+    """
+
+    phi_bed: float = _param(29.0, "degree", 0.0, 89.0, "basal friction angle", lo_open=True)
+    phi_int: float = _param(40.0, "degree", 0.0, 89.0, "internal friction angle", lo_open=True)
+    lambda0: float = _param(0.0, "1", 0.0, 1.0, "basal pore-pressure ratio p_bed / sigma_bed (peak, after release)")
+    rho: float = _param(1600.0, "kg m-3", 1.0, 1e5, "mixture bulk density")
+    rho_f: float = _param(0.0, "kg m-3", 0.0, 1e5, "pore-fluid density (0 for a dry granular material in air)")
+    viscosity: float = _param(0.0, "Pa s", 0.0, 1e6, "pore-fluid viscosity mu (0 switches the viscous term off)")
+    fluid_fraction: float = _param(0.0, "1", 0.0, 1.0, "pore-fluid volume fraction v_f", hi_open=True)
+    earth_pressure: str = "switching"
+
+    def __post_init__(self):
+        for f in fields(self):
+            if "range" in f.metadata:
+                lo, hi = f.metadata["range"]
+                object.__setattr__(self, f.name, _check_range(
+                    f.name, getattr(self, f.name), lo, hi, f.metadata["lo_open"], f.metadata["hi_open"]))
+        if self.phi_bed > self.phi_int:
+            raise ValueError(f"phi_bed must not exceed phi_int (the lateral stress coefficient is undefined "
+                             f"otherwise), got phi_bed = {self.phi_bed} > phi_int = {self.phi_int} degrees")
+        if self.earth_pressure not in EARTH_PRESSURE_MODES:
+            raise ValueError(f"earth_pressure must be one of {EARTH_PRESSURE_MODES}, got {self.earth_pressure!r}")
+        if self.rho_f > self.rho:
+            raise ValueError(f"rho_f must not exceed the mixture density rho = {self.rho}, got {self.rho_f}")
+
+    @property
+    def k_act_pass(self) -> tuple[float, float]:
+        """(k_act, k_pass) of Iverson & Denlinger (2001, eq. 7)."""
+        c2 = math.cos(math.radians(self.phi_int)) ** 2
+        t2 = math.tan(math.radians(self.phi_bed)) ** 2
+        root = math.sqrt(max(0.0, 1.0 - c2 * (1.0 + t2)))
+        return 2.0 * (1.0 - root) / c2 - 1.0, 2.0 * (1.0 + root) / c2 - 1.0
+
+    @property
+    def lambda_hydrostatic(self) -> float:
+        """Hydrostatic pore-pressure ratio rho_f / rho (0 for a dry material)."""
+        return self.rho_f / self.rho
+
+    @property
+    def viscous_coefficient(self) -> float:
+        """``2 v_f mu / rho`` (m^2/s): the pore-fluid resistance per unit area is this times |v| / h."""
+        return 2.0 * self.fluid_fraction * self.viscosity / self.rho
+
+    @property
+    def dry(self) -> bool:
+        return self.lambda0 == 0.0 and self.rho_f == 0.0

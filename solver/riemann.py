@@ -1,0 +1,139 @@
+r"""Pointwise Riemann kernels for the debris-flow equations (Iverson & Denlinger 2001).
+
+Along a face normal n the homogeneous system is, per unit bed area,
+
+.. math::
+
+    \partial_t (h,\ h v_n,\ h v_t,\ h\lambda)
+      + \partial_n (h v_n,\ h v_n^2 + \tfrac12 \kappa g_z h^2,\ h v_n v_t,\ h v_n \lambda) = 0,
+    \qquad \kappa = (1-\lambda) k_{ap} + \lambda,
+
+with eigenvalues :math:`v_n \mp c` and :math:`v_n` (twice), :math:`c = \sqrt{\kappa g_z h}`.  Each cell brings its
+own frozen :math:`\kappa g_z` (called ``kg`` here), so the pressure :math:`P = \tfrac12 \kappa g_z h^2` jumps
+across a face even where h does not.
+
+:func:`hllc` is Toro's HLLC solver (Toro 2009, ch. 10) with
+
+* two-rarefaction estimate :math:`c_* = \tfrac12(c_L+c_R) + \tfrac14(v_L - v_R)`,
+  :math:`h_* = c_*^2 / \overline{\kappa g_z}`;
+* wave speeds :math:`S_L = v_L - c_L q_L`, :math:`S_R = v_R + c_R q_R`,
+  :math:`q_K = \sqrt{\tfrac12 (h_*+h_K) h_*/h_K^2}` if :math:`h_* > h_K` else 1;
+* the pressure form of the contact speed, which stays consistent when :math:`\kappa` differs across the face,
+  :math:`S_M = \dfrac{P_R - P_L + h_L v_L (S_L - v_L) - h_R v_R (S_R - v_R)}{h_L (S_L - v_L) - h_R (S_R - v_R)}`;
+* dry neighbours (Denlinger & Iverson 2001, sec. 2.4): the front moves with the Riemann invariant
+  :math:`v + 2c` of the wet side, :math:`S_R = S_M = v_L + 2 c_L` (right dry) or
+  :math:`S_L = S_M = v_R - 2 c_R` (left dry).
+
+Tangential velocity and :math:`\lambda` are upwinded by the sign of :math:`S_M` through the star states.
+
+Known limits: the two-rarefaction estimate can under-estimate a strong shock's speed (Toro 2009, sec. 10.5);
+positivity of the update is therefore checked by the driver, which retries a step with a smaller time step if a
+depth would go negative (none of the verification cases needs it).
+"""
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def earth_pressure(phi_int_rad, phi_bed_rad):
+    """Active and passive lateral stress coefficients (Iverson & Denlinger 2001, eq. 7).
+
+    ``k = 2 [1 -/+ sqrt(1 - cos^2 phi_int (1 + tan^2 phi_bed))] / cos^2 phi_int - 1``.
+    Requires ``phi_bed <= phi_int`` (the root is undefined otherwise).
+    """
+    c2 = math.cos(phi_int_rad) ** 2
+    t2 = math.tan(phi_bed_rad) ** 2
+    root = math.sqrt(max(0.0, 1.0 - c2 * (1.0 + t2)))
+    return 2.0 * (1.0 - root) / c2 - 1.0, 2.0 * (1.0 + root) / c2 - 1.0
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
+    """HLLC flux through a face from left/right primitive states.
+
+    Parameters are plain floats: depth, normal and tangential velocity, pore-pressure ratio and
+    ``kg = kappa * g_z`` of each side; ``h_dry`` is the depth below which a side counts as dry.
+
+    Returns ``(F_h, F_n, F_t, F_lambda, s_max)``: mass, normal and tangential momentum and tracer
+    (``h v_n lambda``) fluxes, and the largest wave speed magnitude.
+    """
+    wetL = hL > h_dry
+    wetR = hR > h_dry
+    if not wetL and not wetR:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    if not wetL:
+        hL = 0.0
+        unL = 0.0
+        utL = 0.0
+    if not wetR:
+        hR = 0.0
+        unR = 0.0
+        utR = 0.0
+    cL = math.sqrt(kgL * hL)
+    cR = math.sqrt(kgR * hR)
+    PL = 0.5 * kgL * hL * hL
+    PR = 0.5 * kgR * hR * hR
+
+    if not wetR:
+        SL = unL - cL
+        SR = unL + 2.0 * cL
+        SM = SR
+    elif not wetL:
+        SL = unR - 2.0 * cR
+        SR = unR + cR
+        SM = SL
+    else:
+        c_star = 0.5 * (cL + cR) + 0.25 * (unL - unR)
+        h_star = 0.0
+        if c_star > 0.0:
+            h_star = c_star * c_star / (0.5 * (kgL + kgR))
+        qL = 1.0
+        if h_star > hL:
+            qL = math.sqrt(0.5 * (h_star + hL) * h_star / (hL * hL))
+        qR = 1.0
+        if h_star > hR:
+            qR = math.sqrt(0.5 * (h_star + hR) * h_star / (hR * hR))
+        SL = unL - cL * qL
+        SR = unR + cR * qR
+        mL = hL * (SL - unL)
+        mR = hR * (SR - unR)
+        SM = (PR - PL + mL * unL - mR * unR) / (mL - mR)
+
+    smax = max(abs(SL), abs(SR))
+    if SL >= 0.0:
+        fh = hL * unL
+        return fh, fh * unL + PL, fh * utL, fh * lamL, smax
+    if SR <= 0.0:
+        fh = hR * unR
+        return fh, fh * unR + PR, fh * utR, fh * lamR, smax
+    if SM >= 0.0:
+        fh = hL * unL
+        hs = hL * (SL - unL) / (SL - SM)
+        return (fh + SL * (hs - hL),
+                fh * unL + PL + SL * (hs * SM - hL * unL),
+                fh * utL + SL * (hs - hL) * utL,
+                (fh + SL * (hs - hL)) * lamL,
+                smax)
+    fh = hR * unR
+    hs = hR * (SR - unR) / (SR - SM)
+    return (fh + SR * (hs - hR),
+            fh * unR + PR + SR * (hs * SM - hR * unR),
+            fh * utR + SR * (hs - hR) * utR,
+            (fh + SR * (hs - hR)) * lamR,
+            smax)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def face_is_held(hL, kgL, gnL, muL, hR, kgR, gnR, muR, dist):
+    """Static Coulomb balance of a face between two cells at rest.
+
+    The column between the two cell centres feels the pressure difference ``P_L - P_R`` and the along-normal
+    gravity ``g_n h`` over the bed distance ``dist``; the bed resists with at most ``mu g_z h`` per unit area
+    (``mu`` passed in already holds ``(1 - lambda) tan(phi_bed) g_z``).  The face is held, and carries no mass,
+    if the driving force does not exceed that resistance.
+    """
+    drive = 0.5 * (kgL * hL * hL - kgR * hR * hR) + 0.5 * (gnL * hL + gnR * hR) * dist
+    resist = 0.5 * (muL * hL + muR * hR) * dist
+    return abs(drive) <= resist

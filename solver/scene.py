@@ -1,0 +1,91 @@
+"""Scene: terrain, released mass, walls and boundary conditions."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .terrain import Terrain
+
+EDGES = ("x_lo", "x_hi", "y_lo", "y_hi")
+EDGE_KINDS = ("wall", "open")
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """What is released where.
+
+    Parameters
+    ----------
+    terrain : :class:`~solver.terrain.Terrain`
+    depth : (ny, nx) initial bed-normal depth h0 (m), finite and >= 0.
+    walls : optional (ny, nx) bool mask of reflective wall cells (flume walls, gates, barriers, a slot).
+    boundary : ``"wall"`` or ``"open"`` for every domain edge, or a dict with keys ``x_lo, x_hi, y_lo, y_hi``.
+        An open edge lets mass leave (it is counted in ``mass_outflow``) and never lets any in.
+    velocity : optional initial bed-parallel velocity ``(u, v)`` (m/s), scalars or (ny, nx) arrays.
+    """
+
+    terrain: Terrain
+    depth: np.ndarray
+    walls: np.ndarray | None = None
+    boundary: str | dict = "wall"
+    velocity: tuple | None = None
+    edges: dict = field(init=False, repr=False)
+
+    def __post_init__(self):
+        shape = self.terrain.shape
+        depth = np.asarray(self.depth, dtype=float)
+        if depth.ndim == 1 and shape[0] == 1:
+            depth = depth[None, :]
+        if depth.shape != shape:
+            raise ValueError(f"depth must have the terrain's shape (ny, nx) = {shape}, got {depth.shape}")
+        if not np.all(np.isfinite(depth)):
+            raise ValueError("depth must be finite everywhere (found NaN or infinity)")
+        if np.any(depth < 0.0):
+            raise ValueError(f"depth must be >= 0 m everywhere, got a minimum of {depth.min():g} m")
+        object.__setattr__(self, "depth", depth)
+
+        if self.walls is None:
+            walls = np.zeros(shape, dtype=bool)
+        else:
+            walls = np.asarray(self.walls)
+            if walls.shape != shape:
+                raise ValueError(f"walls must have the terrain's shape (ny, nx) = {shape}, got {walls.shape}")
+            walls = walls.astype(bool)
+        if np.any(depth[walls] > 0.0):
+            raise ValueError("depth must be 0 inside wall cells; the release overlaps the walls mask")
+        object.__setattr__(self, "walls", walls)
+
+        if isinstance(self.boundary, str):
+            edges = {e: self.boundary for e in EDGES}
+        elif isinstance(self.boundary, dict):
+            unknown = set(self.boundary) - set(EDGES)
+            if unknown:
+                raise ValueError(f"boundary keys must be among {EDGES}, got {sorted(unknown)}")
+            edges = {e: self.boundary.get(e, "wall") for e in EDGES}
+        else:
+            raise ValueError(f"boundary must be 'wall', 'open' or a dict of edges, got {self.boundary!r}")
+        for e, kind in edges.items():
+            if kind not in EDGE_KINDS:
+                raise ValueError(f"boundary[{e!r}] must be one of {EDGE_KINDS}, got {kind!r}")
+        object.__setattr__(self, "edges", edges)
+
+        if self.velocity is not None:
+            if len(self.velocity) != 2:
+                raise ValueError("velocity must be a pair (u, v) of scalars or (ny, nx) arrays")
+            uv = []
+            for name, comp in zip(("velocity[0]", "velocity[1]"), self.velocity):
+                a = np.broadcast_to(np.asarray(comp, dtype=float), shape) if np.ndim(comp) == 0 \
+                    else np.asarray(comp, dtype=float)
+                if a.shape != shape:
+                    raise ValueError(f"{name} must be a scalar or have shape {shape}, got {a.shape}")
+                if not np.all(np.isfinite(a)):
+                    raise ValueError(f"{name} must be finite")
+                uv.append(np.array(a))
+            object.__setattr__(self, "velocity", tuple(uv))
+
+    @property
+    def volume(self) -> float:
+        """Released volume (m^3): depth times true bed area."""
+        return float(np.sum(self.depth * self.terrain.cell_area))

@@ -1,0 +1,288 @@
+"""The time loop: adaptive steps over the active box, stop rules, and what a run hands back.
+
+The loop owns the clock and the bookkeeping only; every number on the grid is computed by the kernels of
+:mod:`solver.sweep`.  Time step (``physics.md`` sec. 6): after the fluxes of a step are known,
+
+    dt = cfl / max_faces( |S| L/A )_x + max_faces( |S| L/A )_y
+
+which is the paper's ``max(|v| + c) dt / dx = cfl`` on a 1-D grid and, in 2-D, the sum over the two directions
+that keeps the unsplit first-order update positive.  A step whose update would still make a depth negative (it
+takes a wave-speed estimate that is too low) is rejected and retried with half the time step.
+"""
+
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .material import Material
+from .plan import Plan, active_box, make_plan
+from .scene import Scene
+from .state import FH, H, HU, HV, LEN
+from .sweep import (ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_KE, ST_MOVING, ST_VOL, cell_coefficients, copy_box,
+                    track, update, x_fluxes, y_fluxes)
+
+STOP_REASONS = {
+    "t_end": "reached t_end",
+    "at_rest": "every cell at rest and the state unchanged by a full step (a fixed point of the scheme)",
+    "kinetic_energy": "kinetic energy below rest_ke_fraction of its peak for rest_duration",
+    "no_mass": "no mass left on the grid",
+    "max_steps": "reached max_steps",
+}
+
+
+@dataclass
+class Result:
+    """What :func:`simulate` returns.  Depths are bed-normal (m), volumes in m^3 (mass / density)."""
+
+    depth: np.ndarray
+    u: np.ndarray
+    v: np.ndarray
+    time: float
+    steps: int
+    cell_updates: int
+    stop_reason: str
+    max_depth: np.ndarray | None
+    max_speed: np.ndarray | None
+    arrival_time: np.ndarray | None
+    mass_initial: float
+    mass_final: float
+    mass_outflow: float
+    wall_time: float
+    positivity_retries: int = 0
+    mass_clipped: float = 0.0
+    snapshot_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    snapshots: np.ndarray | None = None
+    gauge_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    gauge_depth: np.ndarray | None = None
+    gauge_cells: list = field(default_factory=list)
+    lam: np.ndarray | None = None
+    lam_at_rest: np.ndarray | None = None
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def stop_rule(self) -> str:
+        return STOP_REASONS[self.stop_reason]
+
+    @property
+    def mass_error(self) -> float:
+        """Relative volume balance error ``|V0 - V_final - V_out| / V0``."""
+        if self.mass_initial == 0.0:
+            return 0.0
+        return abs(self.mass_initial - self.mass_final - self.mass_outflow) / self.mass_initial
+
+
+def _check(name, value, lo, hi, lo_open=True, hi_open=False):
+    ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and (value < hi if hi_open else
+                                                                                value <= hi)
+    if not ok:
+        raise ValueError(f"{name} must lie in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}, "
+                         f"got {value!r}")
+
+
+def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl: float = 0.8,
+             stop_at_rest: bool = True, *, h_dry: float | None = None, save_times=(), gauges=(),
+             track_maxima: bool = True, arrival_depth: float | None = None, rest_ke_fraction: float = 1e-6,
+             rest_duration: float = 0.5, max_steps: int = 50_000_000) -> Result:
+    """Run one debris-flow simulation from release (t = 0) to ``t_end`` or until the mass stops.
+
+    Parameters
+    ----------
+    scene, material : what flows where.
+    t_end : end time (s), > 0.
+    order : 1 (the paper's first-order Godunov scheme) or 2 (MUSCL-minmod reconstruction with Heun's step).
+    cfl : Courant number in (0, 1].
+    stop_at_rest : end early when the mass has stopped, by the first of two rules: the state is a fixed point
+        of the scheme (every cell at rest and no depth changed in a step), or the kinetic energy has stayed below
+        ``rest_ke_fraction`` of its peak for ``rest_duration`` seconds.  ``Result.stop_reason`` names the rule.
+    h_dry : depth (m) below which a cell keeps its mass but has no velocity; default 1e-6 of the deepest release.
+    save_times : times (s) at which to keep a copy of the depth field (``Result.snapshots``).
+    gauges : (x, y) points; the depth of the nearest cell is recorded every step (``Result.gauge_depth``).
+    track_maxima : keep maximum depth and speed and the arrival time per cell (skipped, and None, if False).
+    arrival_depth : depth (m) that counts as arrival; default 1e-3 of the deepest release.
+    """
+    t_end = float(t_end)
+    _check("t_end", t_end, 0.0, math.inf, hi_open=True)
+    _check("cfl", float(cfl), 0.0, 1.0)
+    if order not in (1, 2):
+        raise ValueError(f"order must be 1 or 2, got {order!r}")
+    _check("rest_ke_fraction", float(rest_ke_fraction), 0.0, 1.0, hi_open=True)
+    _check("rest_duration", float(rest_duration), 0.0, math.inf, lo_open=False, hi_open=True)
+    save_times = np.sort(np.asarray(save_times, dtype=float).ravel())
+    if save_times.size and (not np.all(np.isfinite(save_times)) or save_times[0] < 0.0):
+        raise ValueError("save_times must be finite times >= 0 s")
+    save_times = save_times[save_times <= t_end]
+
+    terrain = scene.terrain
+    plan = make_plan(scene, material, order, h_dry)
+    ny, nx = terrain.shape
+    hmax0 = float(scene.depth.max())
+    if arrival_depth is None:
+        arrival_depth = 1e-3 * hmax0
+    gauge_cells = [terrain.cell_index(*p) for p in gauges]
+    area = terrain.cell_area
+    mass0 = float(np.sum(plan.q[H] * area))
+
+    max_h = max_speed = arrival = None
+    if track_maxima:
+        max_h = plan.q[H].copy()
+        max_speed = np.zeros((ny, nx))
+        arrival = np.where(plan.q[H] > arrival_depth, 0.0, np.nan)
+
+    snaps = []
+    snap_t = []
+    si = 0
+    while si < save_times.size and save_times[si] <= 0.0:
+        snaps.append(plan.q[H].copy())
+        snap_t.append(0.0)
+        si += 1
+    g_t = [0.0]
+    g_h = [[plan.q[H][c] for c in gauge_cells]]
+
+    t = 0.0
+    steps = 0
+    cell_updates = 0
+    outflow = 0.0
+    clipped = 0.0
+    retries = 0
+    ke_peak = 0.0
+    quiet_since = None
+    reason = "t_end"
+    wall0 = _time.perf_counter()
+    box = active_box(plan.q[H], plan.margin)
+    if box is None:
+        reason = "no_mass"
+    while box is not None and t < t_end:
+        if steps >= max_steps:
+            reason = "max_steps"
+            break
+        rate = _fluxes(plan, plan.q, box, order)
+        dt = cfl / rate if rate > 0.0 else t_end - t
+        t_next_save = save_times[si] if si < save_times.size else math.inf
+        dt = min(dt, t_end - t, t_next_save - t)
+        for attempt in range(40):
+            out_step, ok, stages = _advance(plan, box, order, dt, rate_known=(attempt == 0))
+            if ok:
+                break
+            retries += 1
+            dt *= 0.5
+        else:
+            raise FloatingPointError("depth stayed negative after 40 halvings of the time step")
+        cell_updates += stages * (box[1] - box[0]) * (box[3] - box[2])
+        outflow += out_step
+        j0, j1, i0, i1 = box
+        st = plan.stats[j0:j1]
+        clipped += float(st[:, ST_CLIPPED].sum())
+        copy_box(plan.qn, plan.q, j0, j1, i0, i1)
+        t_new = t + dt
+        for target in (t_next_save, t_end):   # land exactly on the times asked for
+            if math.isfinite(target) and abs(t_new - target) <= 1e-12 * max(1.0, target):
+                t_new = target
+        t = t_new
+        steps += 1
+        if track_maxima:
+            track(plan.q, plan.h_dry, t, arrival_depth, j0, j1, i0, i1, max_h, max_speed, arrival)
+        if gauge_cells:
+            g_t.append(t)
+            g_h.append([plan.q[H][c] for c in gauge_cells])
+        while si < save_times.size and save_times[si] <= t:
+            snaps.append(plan.q[H].copy())
+            snap_t.append(t)
+            si += 1
+        moving = bool(st[:, ST_MOVING].any())
+        changed = bool(st[:, ST_CHANGED].any())
+        ke = float(st[:, ST_KE].sum())
+        if stop_at_rest:
+            if not moving and not changed:
+                reason = "at_rest"
+                break
+            ke_peak = max(ke_peak, ke)
+            if ke_peak > 0.0 and ke <= rest_ke_fraction * ke_peak:
+                quiet_since = t - dt if quiet_since is None else quiet_since
+                if t - quiet_since >= rest_duration:
+                    reason = "kinetic_energy"
+                    break
+            else:
+                quiet_since = None
+        box = active_box(plan.q[H], plan.margin)
+        if box is None:
+            reason = "no_mass"
+    wall = _time.perf_counter() - wall0
+
+    h = plan.q[H].copy()
+    with np.errstate(invalid="ignore", divide="ignore"):
+        wet = h > plan.h_dry
+        u = np.where(wet, plan.q[HU] / np.where(wet, h, 1.0), 0.0)
+        v = np.where(wet, plan.q[HV] / np.where(wet, h, 1.0), 0.0)
+    return Result(
+        depth=h, u=u, v=v, time=t, steps=steps, cell_updates=int(cell_updates), stop_reason=reason,
+        max_depth=max_h, max_speed=max_speed, arrival_time=arrival, mass_initial=mass0,
+        mass_final=float(np.sum(h * area)), mass_outflow=outflow, wall_time=wall, positivity_retries=retries,
+        mass_clipped=clipped, snapshot_times=np.asarray(snap_t), snapshots=np.asarray(snaps) if snaps else None,
+        gauge_times=np.asarray(g_t), gauge_depth=np.asarray(g_h) if gauge_cells else None,
+        gauge_cells=gauge_cells, lam=plan.lam.copy(),
+        settings=dict(order=order, cfl=cfl, h_dry=plan.h_dry, arrival_depth=arrival_depth,
+                      rest_ke_fraction=rest_ke_fraction, rest_duration=rest_duration, t_end=t_end,
+                      curvature=plan.curvature, transverse=plan.transverse, y_sweep=plan.do_y),
+    )
+
+
+def _fluxes(plan: Plan, q: np.ndarray, box, order: int) -> float:
+    """Coefficients and fluxes of state ``q`` over ``box``; returns ``max(|S| L/A)_x + max(|S| L/A)_y``."""
+    j0, j1, i0, i1 = box
+    p = plan
+    cell_coefficients(q, p.aux, p.wall, p.lam, p.k_act, p.k_pass, p.mode, p.h_dry, j0, j1, i0, i1, p.kap, p.kg)
+    second = order == 2
+    x_fluxes(q, p.kg, p.lam, p.aux, p.fx, p.wall, p.tanphi, p.h_dry, p.open_x[0], p.open_x[1], second,
+             j0, j1, i0, i1, p.F, p.rowmax_x)
+    rate = float(p.rowmax_x[j0:j1].max())
+    if p.do_y:
+        y_fluxes(q, p.kg, p.lam, p.aux, p.fy, p.wall, p.tanphi, p.h_dry, p.open_y[0], p.open_y[1], second,
+                 j0, j1, i0, i1, p.G, p.rowmax_y)
+        rate += float(p.rowmax_y[j0:j1 + 1].max())
+    return rate
+
+
+def _edge_outflow(plan: Plan, box) -> float:
+    """Volume flux (m^3/s) leaving through open domain edges, from the fluxes now in F and G."""
+    j0, j1, i0, i1 = box
+    ny, nx = plan.q.shape[1], plan.q.shape[2]
+    p = plan
+    out = 0.0
+    if p.open_x[0] and i0 == 0:
+        out -= float(np.dot(p.fx[LEN, j0:j1, 0], p.F[FH, j0:j1, 0]))
+    if p.open_x[1] and i1 == nx:
+        out += float(np.dot(p.fx[LEN, j0:j1, nx], p.F[FH, j0:j1, nx]))
+    if p.do_y:
+        if p.open_y[0] and j0 == 0:
+            out -= float(np.dot(p.fy[LEN, 0, i0:i1], p.G[FH, 0, i0:i1]))
+        if p.open_y[1] and j1 == ny:
+            out += float(np.dot(p.fy[LEN, ny, i0:i1], p.G[FH, ny, i0:i1]))
+    return out
+
+
+def _update(plan: Plan, q0, qs, qn, a, dt, box, sources: bool):
+    p = plan
+    j0, j1, i0, i1 = box
+    update(q0, qs, qn, a, dt, p.F, p.G, p.aux, p.fx, p.fy, p.wall, p.lam, p.kap, p.kg, p.tanphi, p.sin_phi_int,
+           p.visc, p.h_dry, p.h_tol, sources, p.do_y, p.curvature, p.transverse, p.tracer, j0, j1, i0, i1, p.stats)
+    return float(p.stats[j0:j1, ST_HMIN].min()) >= 0.0
+
+
+def _advance(plan: Plan, box, order: int, dt: float, rate_known: bool):
+    """One step of length dt from plan.q into plan.qn; returns (outflow volume, positivity ok, stages)."""
+    q = plan.q
+    if not rate_known:
+        _fluxes(plan, q, box, order)
+    if order == 1:
+        out = dt * _edge_outflow(plan, box)
+        return out, _update(plan, q, q, plan.qn, 0.0, dt, box, True), 1
+    out = 0.5 * dt * _edge_outflow(plan, box)
+    if not _update(plan, q, q, plan.qs, 0.0, dt, box, False):
+        return 0.0, False, 1
+    _fluxes(plan, plan.qs, box, order)
+    out += 0.5 * dt * _edge_outflow(plan, box)
+    return out, _update(plan, q, plan.qs, plan.qn, 0.5, dt, box, True), 2

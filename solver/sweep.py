@@ -1,0 +1,452 @@
+r"""Grid sweeps: one loop per concern, each calling the pointwise kernels of :mod:`solver.riemann`.
+
+One time step of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3) is
+
+1. :func:`cell_coefficients` - the lateral stress coefficient k_ap of every wet cell from the sign of
+   div v (active where the flow extends, passive where it compresses, 1 at rest) and ``kg = kappa g_z``;
+2. :func:`x_fluxes`, :func:`y_fluxes` - HLLC fluxes on every face of the active box, with the static Coulomb
+   hold of :func:`solver.riemann.face_is_held` and reflective / outflow-only edges; each returns per row the
+   largest ``|S| L / A`` that sets the time step;
+3. :func:`update` - the conservative update ``U -= dt/A sum(L F)`` followed by the source step
+   ``dU/dt = S``: gravity along the bed, then the resistances (transverse shear, basal Coulomb friction with the
+   centripetal load, pore-fluid viscosity) applied as one impulse that brings the speed towards zero and never
+   past it: ``|v|+ = max(0, |v|* - dt F_res / h)``.
+
+Every loop covers only the active box ``[j0, j1) x [i0, i1)`` that holds all mass plus a margin: dry terrain
+costs nothing.  Loops are written as ``range(m)`` plus an offset (numba keeps a wrap-around test on signed
+starts, which blocks vectorisation) and kernels use ``error_model="numpy"``.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .riemann import face_is_held, hllc
+from .state import CXX, CYY, DIST, FH, FJ, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN
+
+MODE_SWITCHING, MODE_ACTIVE, MODE_PASSIVE, MODE_ISOTROPIC = 0, 1, 2, 3
+
+# columns of the per-row statistics returned by update()
+ST_HMIN, ST_MOVING, ST_CHANGED, ST_KE, ST_VOL, ST_ILO, ST_IHI, ST_CLIPPED = range(8)
+NSTAT = 8
+
+_JIT = dict(cache=True, error_model="numpy")
+
+
+@njit(inline="always", **_JIT)
+def _velocity(q, j, i, h_dry):
+    h = q[H, j, i]
+    if h > h_dry:
+        return h, q[HU, j, i] / h, q[HV, j, i] / h
+    return h, 0.0, 0.0
+
+
+@njit(inline="always", **_JIT)
+def _minmod(a, b):
+    if a * b <= 0.0:
+        return 0.0
+    return a if abs(a) < abs(b) else b
+
+
+@njit(parallel=True, **_JIT)
+def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg):
+    """k_ap and ``kg = ((1 - lambda) k_ap + lambda) g_z`` for every cell of the box.
+
+    The divergence uses only wet, non-wall neighbours (a dry neighbour has no velocity, and counting it would
+    make every spreading front look compressive); its sign alone matters.
+    """
+    ny, nx = q.shape[1], q.shape[2]
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            h, u, v = _velocity(q, j, i, h_dry)
+            k = 1.0
+            if mode == MODE_ACTIVE:
+                k = k_act
+            elif mode == MODE_PASSIVE:
+                k = k_pass
+            elif mode == MODE_SWITCHING and h > h_dry and (u != 0.0 or v != 0.0):
+                ue = u
+                uw = u
+                vn = v
+                vs = v
+                if i + 1 < nx and wall[j, i + 1] == 0 and q[H, j, i + 1] > h_dry:
+                    ue = q[HU, j, i + 1] / q[H, j, i + 1]
+                if i >= 1 and wall[j, i - 1] == 0 and q[H, j, i - 1] > h_dry:
+                    uw = q[HU, j, i - 1] / q[H, j, i - 1]
+                if j + 1 < ny and wall[j + 1, i] == 0 and q[H, j + 1, i] > h_dry:
+                    vn = q[HV, j + 1, i] / q[H, j + 1, i]
+                if j >= 1 and wall[j - 1, i] == 0 and q[H, j - 1, i] > h_dry:
+                    vs = q[HV, j - 1, i] / q[H, j - 1, i]
+                div = (ue - uw) + (vn - vs)
+                if div > 0.0:
+                    k = k_act
+                elif div < 0.0:
+                    k = k_pass
+            kap[j, i] = k
+            lm = lam[j, i]
+            kg[j, i] = ((1.0 - lm) * k + lm) * aux[GZ, j, i]
+
+
+@njit(inline="always", **_JIT)
+def _face(hL, unL, utL, lamL, kgL, gnL, muL, restL, hR, unR, utR, lamR, kgR, gnR, muR, restR, dist, h_dry):
+    """Flux through an interior face between two fluid cells; held faces act as a wall on either side."""
+    if restL and restR and (hL > 0.0 or hR > 0.0):
+        if face_is_held(hL, kgL, gnL, muL, hR, kgR, gnR, muR, dist):
+            PL = 0.5 * kgL * hL * hL
+            PR = 0.5 * kgR * hR * hR
+            s = max(math.sqrt(kgL * hL), math.sqrt(kgR * hR))
+            return 0.0, PL, 0.0, 0.0, PR - PL, s
+    fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
+    return fh, fn, ft, fl, 0.0, s
+
+
+@njit(parallel=True, **_JIT)
+def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second, j0, j1, i0, i1, F, rowmax):
+    """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f)."""
+    nx = q.shape[2]
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        smax = 0.0
+        for ff in range(i1 + 1 - i0):
+            f = np.int64(i0 + ff)
+            iL = f - 1
+            iR = f
+            inL = iL >= 0 and wall[j, iL] == 0
+            inR = iR < nx and wall[j, iR] == 0
+            if not inL and not inR:
+                for k in range(5):
+                    F[k, j, f] = 0.0
+                continue
+            w = 0.0
+            if inL:
+                hL, unL, utL = _velocity(q, j, iL, h_dry)
+                w = aux[INVA, j, iL]
+            if inR:
+                hR, unR, utR = _velocity(q, j, iR, h_dry)
+                w = max(w, aux[INVA, j, iR])
+            w *= fx[LEN, j, f]
+            if inL and inR:
+                restL = q[HU, j, iL] == 0.0 and q[HV, j, iL] == 0.0
+                restR = q[HU, j, iR] == 0.0 and q[HV, j, iR] == 0.0
+                if second and not (restL and restR):
+                    # MUSCL: minmod-limited slopes of h, v_n, v_t; a wall or edge neighbour gives zero slope
+                    hLL = hL
+                    uLL = unL
+                    vLL = utL
+                    if iL >= 1 and wall[j, iL - 1] == 0:
+                        hLL, uLL, vLL = _velocity(q, j, iL - 1, h_dry)
+                    hRR = hR
+                    uRR = unR
+                    vRR = utR
+                    if iR + 1 < nx and wall[j, iR + 1] == 0:
+                        hRR, uRR, vRR = _velocity(q, j, iR + 1, h_dry)
+                    dh = hR - hL
+                    du = unR - unL
+                    dv = utR - utL
+                    hLf = hL + 0.5 * _minmod(hL - hLL, dh)
+                    uLf = unL + 0.5 * _minmod(unL - uLL, du)
+                    vLf = utL + 0.5 * _minmod(utL - vLL, dv)
+                    hRf = hR - 0.5 * _minmod(dh, hRR - hR)
+                    uRf = unR - 0.5 * _minmod(du, uRR - unR)
+                    vRf = utR - 0.5 * _minmod(dv, vRR - utR)
+                    fh, fn, ft, fl, s = hllc(hLf, uLf, vLf, lam[j, iL], kg[j, iL],
+                                             hRf, uRf, vRf, lam[j, iR], kg[j, iR], h_dry)
+                    fj = 0.0
+                else:
+                    fh, fn, ft, fl, fj, s = _face(
+                        hL, unL, utL, lam[j, iL], kg[j, iL], aux[GX, j, iL],
+                        (1.0 - lam[j, iL]) * tanphi * aux[GZ, j, iL], restL,
+                        hR, unR, utR, lam[j, iR], kg[j, iR], aux[GX, j, iR],
+                        (1.0 - lam[j, iR]) * tanphi * aux[GZ, j, iR], restR, fx[DIST, j, f], h_dry)
+            elif inL:
+                # right side is a wall or the domain edge: mirror state, or a copy if open and flowing out
+                ug = -unL
+                if f == nx and open_hi and unL > 0.0:
+                    ug = unL
+                fh, fn, ft, fl, s = hllc(hL, unL, utL, lam[j, iL], kg[j, iL],
+                                         hL, ug, utL, lam[j, iL], kg[j, iL], h_dry)
+                fj = 0.0
+            else:
+                ug = -unR
+                if f == 0 and open_lo and unR < 0.0:
+                    ug = unR
+                fh, fn, ft, fl, s = hllc(hR, ug, utR, lam[j, iR], kg[j, iR],
+                                         hR, unR, utR, lam[j, iR], kg[j, iR], h_dry)
+                fj = 0.0
+            F[FH, j, f] = fh
+            F[FN, j, f] = fn
+            F[FT, j, f] = ft
+            F[FL, j, f] = fl
+            F[FJ, j, f] = fj
+            smax = max(smax, s * w)
+        rowmax[j] = smax
+
+
+@njit(parallel=True, **_JIT)
+def y_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second, j0, j1, i0, i1, G, rowmax):
+    """Fluxes through y faces f = j0 .. j1 of columns i0 .. i1-1 (face f lies between rows f-1 and f).
+
+    The normal component is v (``HV``) and the tangential one u (``HU``); otherwise as :func:`x_fluxes`.
+    """
+    ny = q.shape[1]
+    for ff in prange(j1 + 1 - j0):
+        f = np.int64(j0 + ff)
+        jL = f - 1
+        jR = f
+        smax = 0.0
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            inL = jL >= 0 and wall[jL, i] == 0
+            inR = jR < ny and wall[jR, i] == 0
+            if not inL and not inR:
+                for k in range(5):
+                    G[k, f, i] = 0.0
+                continue
+            w = 0.0
+            if inL:
+                hL, utL, unL = _velocity(q, jL, i, h_dry)
+                w = aux[INVA, jL, i]
+            if inR:
+                hR, utR, unR = _velocity(q, jR, i, h_dry)
+                w = max(w, aux[INVA, jR, i])
+            w *= fy[LEN, f, i]
+            if inL and inR:
+                restL = q[HU, jL, i] == 0.0 and q[HV, jL, i] == 0.0
+                restR = q[HU, jR, i] == 0.0 and q[HV, jR, i] == 0.0
+                if second and not (restL and restR):
+                    hLL = hL
+                    uLL = unL
+                    vLL = utL
+                    if jL >= 1 and wall[jL - 1, i] == 0:
+                        hLL, vLL, uLL = _velocity(q, jL - 1, i, h_dry)
+                    hRR = hR
+                    uRR = unR
+                    vRR = utR
+                    if jR + 1 < ny and wall[jR + 1, i] == 0:
+                        hRR, vRR, uRR = _velocity(q, jR + 1, i, h_dry)
+                    dh = hR - hL
+                    du = unR - unL
+                    dv = utR - utL
+                    hLf = hL + 0.5 * _minmod(hL - hLL, dh)
+                    uLf = unL + 0.5 * _minmod(unL - uLL, du)
+                    vLf = utL + 0.5 * _minmod(utL - vLL, dv)
+                    hRf = hR - 0.5 * _minmod(dh, hRR - hR)
+                    uRf = unR - 0.5 * _minmod(du, uRR - unR)
+                    vRf = utR - 0.5 * _minmod(dv, vRR - utR)
+                    fh, fn, ft, fl, s = hllc(hLf, uLf, vLf, lam[jL, i], kg[jL, i],
+                                             hRf, uRf, vRf, lam[jR, i], kg[jR, i], h_dry)
+                    fj = 0.0
+                else:
+                    fh, fn, ft, fl, fj, s = _face(
+                        hL, unL, utL, lam[jL, i], kg[jL, i], aux[GY, jL, i],
+                        (1.0 - lam[jL, i]) * tanphi * aux[GZ, jL, i], restL,
+                        hR, unR, utR, lam[jR, i], kg[jR, i], aux[GY, jR, i],
+                        (1.0 - lam[jR, i]) * tanphi * aux[GZ, jR, i], restR, fy[DIST, f, i], h_dry)
+            elif inL:
+                ug = -unL
+                if f == ny and open_hi and unL > 0.0:
+                    ug = unL
+                fh, fn, ft, fl, s = hllc(hL, unL, utL, lam[jL, i], kg[jL, i],
+                                         hL, ug, utL, lam[jL, i], kg[jL, i], h_dry)
+                fj = 0.0
+            else:
+                ug = -unR
+                if f == 0 and open_lo and unR < 0.0:
+                    ug = unR
+                fh, fn, ft, fl, s = hllc(hR, ug, utR, lam[jR, i], kg[jR, i],
+                                         hR, unR, utR, lam[jR, i], kg[jR, i], h_dry)
+                fj = 0.0
+            G[FH, f, i] = fh
+            G[FN, f, i] = fn
+            G[FT, f, i] = ft
+            G[FL, f, i] = fl
+            G[FJ, f, i] = fj
+            smax = max(smax, s * w)
+        rowmax[f] = smax
+
+
+@njit(inline="always", **_JIT)
+def _resist(m, dt_force):
+    """Impulse that reduces |m| by dt_force and never past zero."""
+    a = abs(m)
+    if a <= dt_force:
+        return 0.0
+    return m - dt_force if m > 0.0 else m + dt_force
+
+
+@njit(parallel=True, **_JIT)
+def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, tanphi, sin_phi_int, visc, h_dry, h_tol,
+           sources, do_y, curvature, transverse, tracer, j0, j1, i0, i1, stats):
+    r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
+
+    With ``a = 0, qs = q0`` this is the first-order step; ``a = 1/2, qs = q0 + dt L(q0)`` closes Heun's
+    second-order Runge-Kutta step.  Resistances use gradients of ``q0``:
+
+    * transverse shear (x equation) ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)`` wherever
+      ``du/dy != 0``, opposing u (the paper's ``-sgn(du/dy)`` factor makes it resist the shear of a flow that
+      is faster where it is deeper; we apply its magnitude as a resistance so it can stop but never drive);
+    * basal Coulomb ``(1-lambda) (g_z + a_n) h tan(phi_bed)`` along the velocity, with the centripetal load
+      ``a_n = max(0, C_xx u^2 + C_yy v^2)``;
+    * pore-fluid viscosity ``2 v_f mu |v| / (rho h)``.
+
+    Writes per-row statistics into ``stats`` (see the ``ST_*`` columns).  Depths within ``h_tol`` below zero
+    (round-off of a cell that drains exactly) are set to zero and their volume recorded.
+    """
+    ny, nx = q0.shape[1], q0.shape[2]
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        hmin = np.inf
+        moving = 0.0
+        changed = 0.0
+        ke = 0.0
+        vol = 0.0
+        ilo = nx
+        ihi = -1
+        clipped = 0.0
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            if wall[j, i] != 0:
+                continue
+            inva = aux[INVA, j, i]
+            Lw = fx[LEN, j, i]
+            Le = fx[LEN, j, i + 1]
+            hs = qs[H, j, i]
+            Ps = 0.5 * kg[j, i] * hs * hs
+            dh = Le * F[FH, j, i + 1] - Lw * F[FH, j, i]
+            dmu = Le * F[FN, j, i + 1] - Lw * (F[FN, j, i] + F[FJ, j, i]) - Ps * (Le - Lw)
+            dmv = Le * F[FT, j, i + 1] - Lw * F[FT, j, i]
+            dl = 0.0
+            if tracer:
+                dl = Le * F[FL, j, i + 1] - Lw * F[FL, j, i]
+            if do_y:
+                Ls = fy[LEN, j, i]
+                Ln = fy[LEN, j + 1, i]
+                dh += Ln * G[FH, j + 1, i] - Ls * G[FH, j, i]
+                dmv += Ln * G[FN, j + 1, i] - Ls * (G[FN, j, i] + G[FJ, j, i]) - Ps * (Ln - Ls)
+                dmu += Ln * G[FT, j + 1, i] - Ls * G[FT, j, i]
+                if tracer:
+                    dl += Ln * G[FL, j + 1, i] - Ls * G[FL, j, i]
+            c = dt * inva
+            b = 1.0 - a
+            h = a * q0[H, j, i] + b * (hs - c * dh)
+            mu_ = a * q0[HU, j, i] + b * (qs[HU, j, i] - c * dmu)
+            mv_ = a * q0[HV, j, i] + b * (qs[HV, j, i] - c * dmv)
+            hl = 0.0
+            if tracer:
+                hl = a * q0[HL, j, i] + b * (qs[HL, j, i] - c * dl)
+            if h < 0.0 and h > -h_tol:
+                clipped -= h / inva
+                h = 0.0
+                hl = 0.0
+            hmin = min(hmin, h)
+            if h <= h_dry:
+                mu_ = 0.0
+                mv_ = 0.0
+            elif sources:
+                mu_ += dt * aux[GX, j, i] * h
+                mv_ += dt * aux[GY, j, i] * h
+                lm = lam[j, i]
+                if transverse:
+                    # transverse shear on bed-normal planes, from one-sided or central differences in q0
+                    sfac = sin_phi_int * kap[j, i] * h
+                    pc = (1.0 - lm) * aux[GZ, j, i] * q0[H, j, i]
+                    uc = 0.0
+                    vc = 0.0
+                    if q0[H, j, i] > h_dry:
+                        uc = q0[HU, j, i] / q0[H, j, i]
+                        vc = q0[HV, j, i] / q0[H, j, i]
+                    if do_y:
+                        pn = pc
+                        ps = pc
+                        un = uc
+                        us = uc
+                        if j + 1 < ny and wall[j + 1, i] == 0:
+                            pn = (1.0 - lam[j + 1, i]) * aux[GZ, j + 1, i] * q0[H, j + 1, i]
+                            un = q0[HU, j + 1, i] / q0[H, j + 1, i] if q0[H, j + 1, i] > h_dry else 0.0
+                        if j >= 1 and wall[j - 1, i] == 0:
+                            ps = (1.0 - lam[j - 1, i]) * aux[GZ, j - 1, i] * q0[H, j - 1, i]
+                            us = q0[HU, j - 1, i] / q0[H, j - 1, i] if q0[H, j - 1, i] > h_dry else 0.0
+                        if un != us:
+                            grad = abs(pn - ps) / (fy[DIST, j, i] + fy[DIST, j + 1, i])
+                            mu_ = _resist(mu_, dt * sfac * grad)
+                    pe = pc
+                    pw = pc
+                    ve = vc
+                    vw = vc
+                    if i + 1 < nx and wall[j, i + 1] == 0:
+                        pe = (1.0 - lam[j, i + 1]) * aux[GZ, j, i + 1] * q0[H, j, i + 1]
+                        ve = q0[HV, j, i + 1] / q0[H, j, i + 1] if q0[H, j, i + 1] > h_dry else 0.0
+                    if i >= 1 and wall[j, i - 1] == 0:
+                        pw = (1.0 - lam[j, i - 1]) * aux[GZ, j, i - 1] * q0[H, j, i - 1]
+                        vw = q0[HV, j, i - 1] / q0[H, j, i - 1] if q0[H, j, i - 1] > h_dry else 0.0
+                    if ve != vw:
+                        grad = abs(pe - pw) / (fx[DIST, j, i] + fx[DIST, j, i + 1])
+                        mv_ = _resist(mv_, dt * sfac * grad)
+                m = math.sqrt(mu_ * mu_ + mv_ * mv_)
+                if m > 0.0:
+                    load = aux[GZ, j, i]
+                    if curvature:
+                        u = mu_ / h
+                        v = mv_ / h
+                        load += max(0.0, aux[CXX, j, i] * u * u + aux[CYY, j, i] * v * v)
+                    res = (1.0 - lm) * load * h * tanphi + visc * m / (h * h)
+                    mnew = m - dt * res
+                    if mnew <= 0.0:
+                        mu_ = 0.0
+                        mv_ = 0.0
+                    else:
+                        r = mnew / m
+                        mu_ *= r
+                        mv_ *= r
+            qn[H, j, i] = h
+            qn[HU, j, i] = mu_
+            qn[HV, j, i] = mv_
+            if tracer:
+                qn[HL, j, i] = hl
+            if mu_ != 0.0 or mv_ != 0.0:
+                moving = 1.0
+                ke += 0.5 * (mu_ * mu_ + mv_ * mv_) / h / inva
+            if h != q0[H, j, i]:
+                changed = 1.0
+            if h > 0.0:
+                vol += h / inva
+                ilo = min(ilo, i)
+                ihi = max(ihi, i)
+        stats[j, ST_HMIN] = hmin
+        stats[j, ST_MOVING] = moving
+        stats[j, ST_CHANGED] = changed
+        stats[j, ST_KE] = ke
+        stats[j, ST_VOL] = vol
+        stats[j, ST_ILO] = ilo
+        stats[j, ST_IHI] = ihi
+        stats[j, ST_CLIPPED] = clipped
+
+
+@njit(parallel=True, **_JIT)
+def copy_box(src, dst, j0, j1, i0, i1):
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        for k in range(src.shape[0]):
+            for ii in range(i1 - i0):
+                dst[k, j, i0 + ii] = src[k, j, i0 + ii]
+
+
+@njit(parallel=True, **_JIT)
+def track(q, h_dry, t, arrival_depth, j0, j1, i0, i1, max_h, max_speed, arrival):
+    """Running maxima of depth and speed, and first arrival time of depth above ``arrival_depth``."""
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            h = q[H, j, i]
+            if h > max_h[j, i]:
+                max_h[j, i] = h
+            if h > h_dry:
+                s = math.sqrt(q[HU, j, i] ** 2 + q[HV, j, i] ** 2) / h
+                if s > max_speed[j, i]:
+                    max_speed[j, i] = s
+            if h > arrival_depth and math.isnan(arrival[j, i]):
+                arrival[j, i] = t

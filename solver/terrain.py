@@ -1,0 +1,317 @@
+"""Terrain: the bed, its local frames and the exact geometry the finite-volume update needs.
+
+Two descriptions, both first-class (``physics.md`` section 1):
+
+* **Bed-fitted profile** (:meth:`Terrain.plane`, :meth:`Terrain.profile`): x is distance along the bed, the slope
+  angle theta(x) is piecewise constant on planes joined by circular arcs, y is the flat cross-slope axis.  The grid
+  is regular on the bed, so the metric is exact: ``g_x = g sin(theta)``, ``g_y = 0``, ``g_z = g cos(theta)`` and
+  the curvature ``1/r_x = -d(theta)/dx`` (positive where the bed is concave-up).  The cell curvature is the exact
+  cell average ``(theta(x_w) - theta(x_e)) / dx``.
+* **DEM** (:meth:`Terrain.from_dem`, :meth:`Terrain.from_file`): elevation z[j, i] on a regular map grid.  Each cell
+  has its own orthonormal bed frame from the local gradient (b_x, b_y) (central differences):
+  ``g_x = -g b_x/sqrt(1+b_x^2)``, ``g_y = -g b_y/(sqrt(1+b_x^2) sqrt(1+b_x^2+b_y^2))``,
+  ``g_z = g/sqrt(1+b_x^2+b_y^2)``.  The cell's true bed area is ``dx dy sqrt(1+b_x^2+b_y^2)``, x faces are
+  ``dy sqrt(1+b_y^2)`` long and y faces ``dx sqrt(1+b_x^2)``, so a planar DEM inclined along x reproduces the
+  bed-fitted plane exactly.  Curvature between neighbouring facets follows the paper:
+  ``C = tan(dtheta/2) / (ds/2)`` with ``dtheta`` the change of facet angle and ``ds`` the bed distance between
+  facet midpoints.
+
+Known limits of the DEM frame: momentum components of neighbouring cells are exchanged without rotating them
+into each other's frames, and the twist term ``C_xy`` of the curvature tensor is neglected; both vanish on planes
+and on surfaces that curve along one map axis only, and are small where slopes change slowly over a cell.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .state import CXX, CYY, DIST, GX, GY, GZ, INVA, LEN, NAUX, NFACE
+
+G = 9.81
+
+
+def _positive(name: str, value: float) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+    return value
+
+
+def _count(name: str, value) -> int:
+    if int(value) != value or value < 1:
+        raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    return int(value)
+
+
+@dataclass(frozen=True, eq=False)
+class Terrain:
+    """Bed geometry on a regular grid of ``ny x nx`` cells (y along axis 0, x along axis 1).
+
+    Attributes
+    ----------
+    x, y : 1-D arrays of cell-centre coordinates (m), along the bed (profile/plane) or on the map (DEM).
+    z : (ny, nx) bed elevation at cell centres (m).
+    horizontal : (ny, nx) horizontal distance of cell centres from x = 0 along x (m): the run of a travel angle.
+    dx, dy : cell size (m), along the bed (profile) or on the map (DEM).
+    aux, fx, fy : packed per-cell and per-face geometry, indexed by the names in :mod:`solver.state`.
+    frame : ``"bed"`` or ``"map"``.
+    curved : whether any cell has non-zero curvature (the solver skips the centripetal term otherwise).
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    horizontal: np.ndarray
+    dx: float
+    dy: float
+    aux: np.ndarray = field(repr=False)
+    fx: np.ndarray = field(repr=False)
+    fy: np.ndarray = field(repr=False)
+    frame: str = "bed"
+    g: float = G
+    description: str = ""
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.aux.shape[1], self.aux.shape[2]
+
+    @property
+    def curved(self) -> bool:
+        return bool(np.any(self.aux[CXX] != 0.0) or np.any(self.aux[CYY] != 0.0))
+
+    @property
+    def cell_area(self) -> np.ndarray:
+        """True bed area of each cell (m^2)."""
+        return 1.0 / self.aux[INVA]
+
+    @property
+    def slope_deg(self) -> np.ndarray:
+        """Local bed slope angle (degrees) from the bed-normal gravity component."""
+        return np.degrees(np.arccos(np.clip(self.aux[GZ] / self.g, -1.0, 1.0)))
+
+    def cell_index(self, x: float, y: float = 0.0) -> tuple[int, int]:
+        """(j, i) of the cell whose centre is nearest to (x, y)."""
+        i = int(np.argmin(np.abs(self.x - x)))
+        j = int(np.argmin(np.abs(self.y - y)))
+        return j, i
+
+    # ------------------------------------------------------------------ bed-fitted
+    @classmethod
+    def plane(cls, slope_deg: float, nx: int, ny: int = 1, dx: float = 0.01, dy: float | None = None,
+              x_min: float = 0.0, g: float = G) -> "Terrain":
+        """A bed-fitted inclined plane: x down the slope of ``slope_deg`` degrees, y across it."""
+        return cls.profile(slopes_deg=(slope_deg,), breaks=(), radii=(), nx=nx, ny=ny, dx=dx, dy=dy,
+                           x_min=x_min, g=g)
+
+    @classmethod
+    def profile(cls, slopes_deg, breaks=(), radii=(), *, nx: int, ny: int = 1, dx: float, dy: float | None = None,
+                x_min: float = 0.0, g: float = G) -> "Terrain":
+        """Planes of slope ``slopes_deg[k]`` (degrees, positive down +x) joined by circular arcs.
+
+        ``breaks[k]`` is the bed coordinate (m) of the middle of the arc between plane k and plane k+1, and
+        ``radii[k]`` its radius (m); the arc is ``radii[k] * |delta theta|`` long and centred on the break.
+        The grid spans ``x_min .. x_min + nx dx`` along the bed and ``-ny dy/2 .. ny dy/2`` across it.
+        """
+        slopes = [float(s) for s in slopes_deg]
+        breaks = [float(b) for b in breaks]
+        radii = [float(r) for r in radii]
+        if not slopes:
+            raise ValueError("slopes_deg must hold at least one slope angle")
+        for k, s in enumerate(slopes):
+            if not math.isfinite(s) or not -89.0 < s < 89.0:
+                raise ValueError(f"slopes_deg[{k}] must lie in (-89, 89) degrees, got {s}")
+        if len(breaks) != len(slopes) - 1 or len(radii) != len(slopes) - 1:
+            raise ValueError(f"breaks and radii must each hold len(slopes_deg) - 1 = {len(slopes) - 1} values, "
+                             f"got {len(breaks)} and {len(radii)}")
+        for k, r in enumerate(radii):
+            _positive(f"radii[{k}]", r)
+        nx, ny = _count("nx", nx), _count("ny", ny)
+        dx = _positive("dx", dx)
+        dy = dx if dy is None else _positive("dy", dy)
+        th = np.radians(slopes)
+        arcs = []  # (start, end, theta_start, theta_end)
+        for k, (b, r) in enumerate(zip(breaks, radii)):
+            half = 0.5 * r * abs(th[k + 1] - th[k])
+            arcs.append((b - half, b + half, th[k], th[k + 1]))
+        for k in range(1, len(arcs)):
+            if arcs[k][0] < arcs[k - 1][1]:
+                raise ValueError(f"breaks[{k}] = {breaks[k]} m: its arc overlaps the previous one; breaks must "
+                                 f"increase by at least the half-lengths of their arcs")
+
+        def theta(s: np.ndarray) -> np.ndarray:
+            out = np.full_like(s, th[0])
+            for k, (a, b, t0, t1) in enumerate(arcs):
+                out = np.where(s >= b, th[k + 1], out)
+                inside = (s > a) & (s < b)
+                out = np.where(inside, t0 + (t1 - t0) * (s - a) / (b - a), out)
+            return out
+
+        x = x_min + (np.arange(nx) + 0.5) * dx
+        y = (np.arange(ny) + 0.5) * dy - 0.5 * ny * dy
+        edges = x_min + np.arange(nx + 1) * dx
+        th_c = theta(x)
+        curv = (theta(edges[:-1]) - theta(edges[1:])) / dx
+        # elevation and horizontal distance from x = 0 by fine quadrature of sin/cos theta along the bed
+        sub = 16
+        s_fine = np.linspace(min(0.0, x_min), edges[-1], sub * (nx + 1) + 1)
+        t_fine = theta(s_fine)
+        ds = np.diff(s_fine)
+        zf = np.concatenate([[0.0], np.cumsum(-0.5 * (np.sin(t_fine[1:]) + np.sin(t_fine[:-1])) * ds)])
+        hf = np.concatenate([[0.0], np.cumsum(0.5 * (np.cos(t_fine[1:]) + np.cos(t_fine[:-1])) * ds)])
+        z0 = np.interp(0.0, s_fine, zf)
+        h0 = np.interp(0.0, s_fine, hf)
+        z_c = np.interp(x, s_fine, zf) - z0
+        h_c = np.interp(x, s_fine, hf) - h0
+
+        aux = np.zeros((NAUX, ny, nx))
+        aux[GX] = g * np.sin(th_c)[None, :]
+        aux[GY] = 0.0
+        aux[GZ] = g * np.cos(th_c)[None, :]
+        aux[CXX] = curv[None, :]
+        aux[INVA] = 1.0 / (dx * dy)
+        fx = np.empty((NFACE, ny, nx + 1))
+        fx[LEN], fx[DIST] = dy, dx
+        fy = np.empty((NFACE, ny + 1, nx))
+        fy[LEN], fy[DIST] = dx, dy
+        desc = "plane %.4g deg" % slopes[0] if len(slopes) == 1 else \
+            "profile " + " / ".join("%.4g" % s for s in slopes) + " deg"
+        return cls(x=x, y=y, z=np.broadcast_to(z_c, (ny, nx)).copy(),
+                   horizontal=np.broadcast_to(h_c, (ny, nx)).copy(), dx=dx, dy=dy, aux=aux, fx=fx, fy=fy,
+                   frame="bed", g=g, description=desc)
+
+    # ------------------------------------------------------------------ DEM
+    @classmethod
+    def from_dem(cls, z, dx: float, dy: float | None = None, x0: float = 0.0, y0: float = 0.0,
+                 g: float = G) -> "Terrain":
+        """Terrain from elevations ``z[j, i]`` (m) on a map grid; x along axis 1, y along axis 0.
+
+        ``x0, y0`` are the map coordinates of the grid's lower-left corner; cell centres lie at
+        ``x0 + (i + 1/2) dx`` and ``y0 + (j + 1/2) dy``.
+        """
+        z = np.asarray(z, dtype=float)
+        if z.ndim != 2:
+            raise ValueError(f"z must be a 2-D array z[j, i], got shape {z.shape}")
+        ny, nx = z.shape
+        if nx < 1 or ny < 1:
+            raise ValueError(f"z must hold at least one cell, got shape {z.shape}")
+        bad = ~np.isfinite(z)
+        if bad.any():
+            j, i = np.argwhere(bad)[0]
+            raise ValueError(f"z holds {int(bad.sum())} NaN or infinite elevations (first at row {j}, column {i}); "
+                             f"every elevation must be a finite number")
+        dx = _positive("dx", dx)
+        dy = dx if dy is None else _positive("dy", dy)
+        bx = np.gradient(z, dx, axis=1) if nx > 1 else np.zeros_like(z)
+        by = np.gradient(z, dy, axis=0) if ny > 1 else np.zeros_like(z)
+        sx = np.sqrt(1.0 + bx * bx)
+        n = np.sqrt(1.0 + bx * bx + by * by)
+        aux = np.zeros((NAUX, ny, nx))
+        aux[GX] = -g * bx / sx
+        aux[GY] = -g * by / (sx * n)
+        aux[GZ] = g / n
+        aux[INVA] = 1.0 / (dx * dy * n)
+        aux[CXX] = _facet_curvature(z, dx, axis=1)
+        aux[CYY] = _facet_curvature(z, dy, axis=0)
+
+        lx = dy * np.sqrt(1.0 + by * by)      # length of x faces, per cell
+        ly = dx * sx                          # length of y faces, per cell
+        fx = np.empty((NFACE, ny, nx + 1))
+        fx[LEN] = _face_mean(lx, axis=1)
+        fx[DIST] = _face_mean(dx * sx, axis=1)
+        fy = np.empty((NFACE, ny + 1, nx))
+        fy[LEN] = _face_mean(ly, axis=0)
+        fy[DIST] = _face_mean(dy * np.sqrt(1.0 + by * by), axis=0)
+        x = x0 + (np.arange(nx) + 0.5) * dx
+        y = y0 + (np.arange(ny) + 0.5) * dy
+        return cls(x=x, y=y, z=z.copy(), horizontal=np.broadcast_to(x - x0, (ny, nx)).copy(), dx=dx, dy=dy,
+                   aux=aux, fx=fx, fy=fy, frame="map", g=g, description=f"DEM {ny}x{nx}, {dx:g} m")
+
+    @classmethod
+    def from_file(cls, path, dx: float | None = None, g: float = G) -> "Terrain":
+        """Read a DEM: ESRI ASCII grid (``.asc``), or a ``.npy`` array (then ``dx`` is required).
+
+        NODATA cells are rejected: mark the edge of the area of interest with walls instead.
+        """
+        path = Path(path)
+        if not path.exists():
+            raise ValueError(f"path: no such DEM file {str(path)!r}")
+        if path.suffix.lower() == ".npy":
+            if dx is None:
+                raise ValueError("dx: a .npy DEM carries no cell size; pass dx (m) > 0")
+            return cls.from_dem(np.load(path), dx=dx, g=g)
+        if path.suffix.lower() in (".tif", ".tiff"):
+            try:
+                import rasterio  # optional: pip install .[geo]
+            except ImportError as exc:
+                raise ValueError("path: reading GeoTIFF needs the optional geo extra (pip install '.[geo]')") from exc
+            with rasterio.open(path) as src:
+                z = src.read(1, masked=True)
+                if np.ma.is_masked(z):
+                    z = z.filled(np.nan)
+                t = src.transform
+                return cls.from_dem(np.asarray(z, float)[::-1], dx=abs(t.a), dy=abs(t.e),
+                                    x0=t.c, y0=t.f + t.e * src.height, g=g)
+        return cls._from_ascii(path, g)
+
+    @classmethod
+    def _from_ascii(cls, path: Path, g: float) -> "Terrain":
+        header = {}
+        with open(path) as fh:
+            for _ in range(6):
+                pos = fh.tell()
+                line = fh.readline()
+                parts = line.split()
+                if len(parts) != 2 or parts[0][0].isdigit() or parts[0][0] in "-+.":
+                    fh.seek(pos)
+                    break
+                header[parts[0].lower()] = float(parts[1])
+            data = np.loadtxt(fh, dtype=float, ndmin=2)
+        for key in ("ncols", "nrows", "cellsize"):
+            if key not in header:
+                raise ValueError(f"{path}: ESRI ASCII header lacks {key!r}")
+        nrows, ncols = int(header["nrows"]), int(header["ncols"])
+        if data.shape != (nrows, ncols):
+            raise ValueError(f"{path}: header says {nrows} rows x {ncols} columns, data has {data.shape}")
+        x0 = header.get("xllcorner", header.get("xllcenter", 0.0))
+        y0 = header.get("yllcorner", header.get("yllcenter", 0.0))
+        if "xllcenter" in header:
+            x0 -= 0.5 * header["cellsize"]
+            y0 -= 0.5 * header["cellsize"]
+        nodata = header.get("nodata_value")
+        if nodata is not None:
+            data = np.where(data == nodata, np.nan, data)
+        return cls.from_dem(data[::-1], dx=header["cellsize"], x0=x0, y0=y0, g=g)  # rows run north to south
+
+
+def write_ascii_grid(path, z, dx: float, x0: float = 0.0, y0: float = 0.0, nodata: float = -9999.0) -> None:
+    """Write ``z[j, i]`` (j increasing northwards) as an ESRI ASCII grid."""
+    z = np.asarray(z, float)
+    with open(path, "w") as fh:
+        fh.write(f"ncols {z.shape[1]}\nnrows {z.shape[0]}\nxllcorner {x0!r}\nyllcorner {y0!r}\n"
+                 f"cellsize {dx!r}\nNODATA_value {nodata!r}\n")
+        np.savetxt(fh, np.where(np.isfinite(z), z, nodata)[::-1], fmt="%.10g")
+
+
+def _face_mean(per_cell: np.ndarray, axis: int) -> np.ndarray:
+    """Values on the n+1 faces along ``axis``: the mean of the two cells, the cell's own value at the edges."""
+    a = np.moveaxis(per_cell, axis, -1)
+    out = np.concatenate([a[..., :1], 0.5 * (a[..., 1:] + a[..., :-1]), a[..., -1:]], axis=-1)
+    return np.moveaxis(out, -1, axis)
+
+
+def _facet_curvature(z: np.ndarray, d: float, axis: int) -> np.ndarray:
+    """``tan(dtheta/2)/(ds/2)`` between the facets either side of each cell along ``axis`` (0 at the edges)."""
+    a = np.moveaxis(z, axis, -1)
+    out = np.zeros_like(a)
+    if a.shape[-1] >= 3:
+        dz = np.diff(a, axis=-1)
+        alpha = np.arctan2(-dz, d)             # facet angle, positive where the bed falls towards +axis
+        length = np.hypot(d, dz)
+        dtheta = alpha[..., :-1] - alpha[..., 1:]
+        dtheta = np.where(np.abs(dtheta) < 1e-12, 0.0, dtheta)   # round-off of a plane is not curvature
+        out[..., 1:-1] = np.tan(0.5 * dtheta) / (0.25 * (length[..., :-1] + length[..., 1:]))
+    return np.moveaxis(out, -1, axis)
