@@ -36,7 +36,7 @@ class Material:
     value everywhere (``"active"``, ``"passive"``, ``"isotropic"`` = 1), used by verification runs.
     """
 
-    phi_bed: float = _param(29.0, "degree", 0.0, 89.0, "basal friction angle", lo_open=True)
+    phi_bed: float = _param(29.0, "degree", 0.0, 89.0, "basal friction angle")
     phi_int: float = _param(40.0, "degree", 0.0, 89.0, "internal friction angle", lo_open=True)
     lambda0: float = _param(0.0, "1", 0.0, 1.0, "basal pore-pressure ratio p_bed / sigma_bed (peak, after release)")
     rho: float = _param(1600.0, "kg m-3", 1.0, 1e5, "mixture bulk density")

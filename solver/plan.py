@@ -33,6 +33,8 @@ class Plan:
     kg: np.ndarray
     F: np.ndarray
     G: np.ndarray
+    held_x: np.ndarray
+    held_y: np.ndarray
     rowmax_x: np.ndarray
     rowmax_y: np.ndarray
     stats: np.ndarray
@@ -79,6 +81,7 @@ def make_plan(scene: Scene, material: Material, order: int, h_dry: float | None)
     return Plan(
         q=q, qn=q.copy(), qs=q.copy(), lam=lam, kap=np.ones((ny, nx)), kg=np.zeros((ny, nx)),
         F=np.zeros((NFLUX, ny, nx + 1)), G=np.zeros((NFLUX, ny + 1, nx)),
+        held_x=np.zeros((ny, nx + 1), np.uint8), held_y=np.zeros((ny + 1, nx), np.uint8),
         rowmax_x=np.zeros(ny), rowmax_y=np.zeros(ny + 1), stats=np.zeros((ny, NSTAT)),
         aux=t.aux, fx=t.fx, fy=t.fy, wall=scene.walls.astype(np.uint8),
         open_x=(e["x_lo"] == "open", e["x_hi"] == "open"), open_y=(e["y_lo"] == "open", e["y_hi"] == "open"),

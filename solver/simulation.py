@@ -230,18 +230,18 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     )
 
 
-def _fluxes(plan: Plan, q: np.ndarray, box, order: int) -> float:
+def _fluxes(plan: Plan, q: np.ndarray, box, order: int, reuse_held: bool = False) -> float:
     """Coefficients and fluxes of state ``q`` over ``box``; returns ``max(|S| L/A)_x + max(|S| L/A)_y``."""
     j0, j1, i0, i1 = box
     p = plan
     cell_coefficients(q, p.aux, p.wall, p.lam, p.k_act, p.k_pass, p.mode, p.h_dry, j0, j1, i0, i1, p.kap, p.kg)
     second = order == 2
-    x_fluxes(q, p.kg, p.lam, p.aux, p.fx, p.wall, p.tanphi, p.h_dry, p.open_x[0], p.open_x[1], second,
-             j0, j1, i0, i1, p.F, p.rowmax_x)
+    x_fluxes(q, p.kg, p.lam, p.aux, p.fx, p.wall, p.tanphi, p.h_dry, p.open_x[0], p.open_x[1], second, reuse_held,
+             j0, j1, i0, i1, p.held_x, p.F, p.rowmax_x)
     rate = float(p.rowmax_x[j0:j1].max())
     if p.do_y:
         y_fluxes(q, p.kg, p.lam, p.aux, p.fy, p.wall, p.tanphi, p.h_dry, p.open_y[0], p.open_y[1], second,
-                 j0, j1, i0, i1, p.G, p.rowmax_y)
+                 reuse_held, j0, j1, i0, i1, p.held_y, p.G, p.rowmax_y)
         rate += float(p.rowmax_y[j0:j1 + 1].max())
     return rate
 
@@ -283,6 +283,6 @@ def _advance(plan: Plan, box, order: int, dt: float, rate_known: bool):
     out = 0.5 * dt * _edge_outflow(plan, box)
     if not _update(plan, q, q, plan.qs, 0.0, dt, box, False):
         return 0.0, False, 1
-    _fluxes(plan, plan.qs, box, order)
+    _fluxes(plan, plan.qs, box, order, reuse_held=True)
     out += 0.5 * dt * _edge_outflow(plan, box)
     return out, _update(plan, q, plan.qs, plan.qn, 0.5, dt, box, True), 2

@@ -6,7 +6,10 @@ One time step of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3)
    div v (active where the flow extends, passive where it compresses, 1 at rest) and ``kg = kappa g_z``;
 2. :func:`x_fluxes`, :func:`y_fluxes` - HLLC fluxes on every face of the active box, with the static Coulomb
    hold of :func:`solver.riemann.face_is_held` and reflective / outflow-only edges; each returns per row the
-   largest ``|S| L / A`` that sets the time step;
+   largest ``|S| L / A`` that sets the time step.  Which faces are held is decided once per step, from the
+   state at its start (``held``), and reused by the second Runge-Kutta stage, so an intermediate stage cannot
+   unlock a deposit that the step began with at rest.  A held face acts as a wall on either side: it carries
+   no mass, and each cell feels its own hydrostatic pressure (the bed takes up the difference);
 3. :func:`update` - the conservative update ``U -= dt/A sum(L F)`` followed by the source step
    ``dU/dt = S``: gravity along the bed, then the resistances (transverse shear, basal Coulomb friction with the
    centripetal load, pore-fluid viscosity) applied as one impulse that brings the speed towards zero and never
@@ -26,6 +29,7 @@ from .riemann import face_is_held, hllc
 from .state import CXX, CYY, DIST, FH, FJ, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN
 
 MODE_SWITCHING, MODE_ACTIVE, MODE_PASSIVE, MODE_ISOTROPIC = 0, 1, 2, 3
+DIV_TOL = 1e-3
 
 # columns of the per-row statistics returned by update()
 ST_HMIN, ST_MOVING, ST_CHANGED, ST_KE, ST_VOL, ST_ILO, ST_IHI, ST_CLIPPED = range(8)
@@ -54,7 +58,11 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
     """k_ap and ``kg = ((1 - lambda) k_ap + lambda) g_z`` for every cell of the box.
 
     The divergence uses only wet, non-wall neighbours (a dry neighbour has no velocity, and counting it would
-    make every spreading front look compressive); its sign alone matters.
+    make every spreading front look compressive); its sign alone matters.  A velocity difference across the
+    cell below ``DIV_TOL (|u| + |v| + sqrt(g_z h))`` counts as none (k = 1).  Without that dead band, round-off
+    and the exponentially small tails of first-order waves flip k between its active and passive values (a
+    factor of 4-7 in the pressure), and each flip launches a real pressure wave: a uniform layer ahead of a
+    rarefaction was seen to break into oscillations far outside the physical domain of dependence.
     """
     ny, nx = q.shape[1], q.shape[2]
     for jj in prange(j1 - j0):
@@ -81,30 +89,19 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
                 if j >= 1 and wall[j - 1, i] == 0 and q[H, j - 1, i] > h_dry:
                     vs = q[HV, j - 1, i] / q[H, j - 1, i]
                 div = (ue - uw) + (vn - vs)
-                if div > 0.0:
+                tol = DIV_TOL * (abs(u) + abs(v) + math.sqrt(aux[GZ, j, i] * h))
+                if div > tol:
                     k = k_act
-                elif div < 0.0:
+                elif div < -tol:
                     k = k_pass
             kap[j, i] = k
             lm = lam[j, i]
             kg[j, i] = ((1.0 - lm) * k + lm) * aux[GZ, j, i]
 
 
-@njit(inline="always", **_JIT)
-def _face(hL, unL, utL, lamL, kgL, gnL, muL, restL, hR, unR, utR, lamR, kgR, gnR, muR, restR, dist, h_dry):
-    """Flux through an interior face between two fluid cells; held faces act as a wall on either side."""
-    if restL and restR and (hL > 0.0 or hR > 0.0):
-        if face_is_held(hL, kgL, gnL, muL, hR, kgR, gnR, muR, dist):
-            PL = 0.5 * kgL * hL * hL
-            PR = 0.5 * kgR * hR * hR
-            s = max(math.sqrt(kgL * hL), math.sqrt(kgR * hR))
-            return 0.0, PL, 0.0, 0.0, PR - PL, s
-    fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
-    return fh, fn, ft, fl, 0.0, s
-
-
 @njit(parallel=True, **_JIT)
-def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second, j0, j1, i0, i1, F, rowmax):
+def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
+             held, F, rowmax):
     """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f)."""
     nx = q.shape[2]
     for jj in prange(j1 - j0):
@@ -121,6 +118,7 @@ def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second,
                     F[k, j, f] = 0.0
                 continue
             w = 0.0
+            hL = unL = utL = hR = unR = utR = 0.0
             if inL:
                 hL, unL, utL = _velocity(q, j, iL, h_dry)
                 w = aux[INVA, j, iL]
@@ -129,9 +127,21 @@ def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second,
                 w = max(w, aux[INVA, j, iR])
             w *= fx[LEN, j, f]
             if inL and inR:
-                restL = q[HU, j, iL] == 0.0 and q[HV, j, iL] == 0.0
-                restR = q[HU, j, iR] == 0.0 and q[HV, j, iR] == 0.0
-                if second and not (restL and restR):
+                if reuse_held:
+                    hold = held[j, f] != 0
+                else:
+                    hold = (q[HU, j, iL] == 0.0 and q[HV, j, iL] == 0.0 and q[HU, j, iR] == 0.0
+                            and q[HV, j, iR] == 0.0 and (hL > 0.0 or hR > 0.0)
+                            and face_is_held(hL, kg[j, iL], aux[GX, j, iL], (1.0 - lam[j, iL]) * tanphi * aux[GZ, j, iL],
+                                             hR, kg[j, iR], aux[GX, j, iR], (1.0 - lam[j, iR]) * tanphi * aux[GZ, j, iR],
+                                             fx[DIST, j, f]))
+                    held[j, f] = hold
+                if hold:
+                    PL = 0.5 * kg[j, iL] * hL * hL
+                    PR = 0.5 * kg[j, iR] * hR * hR
+                    fh, fn, ft, fl, fj = 0.0, PL, 0.0, 0.0, PR - PL
+                    s = math.sqrt(max(kg[j, iL] * hL, kg[j, iR] * hR))
+                elif second:
                     # MUSCL: minmod-limited slopes of h, v_n, v_t; a wall or edge neighbour gives zero slope
                     hLL = hL
                     uLL = unL
@@ -156,11 +166,9 @@ def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second,
                                              hRf, uRf, vRf, lam[j, iR], kg[j, iR], h_dry)
                     fj = 0.0
                 else:
-                    fh, fn, ft, fl, fj, s = _face(
-                        hL, unL, utL, lam[j, iL], kg[j, iL], aux[GX, j, iL],
-                        (1.0 - lam[j, iL]) * tanphi * aux[GZ, j, iL], restL,
-                        hR, unR, utR, lam[j, iR], kg[j, iR], aux[GX, j, iR],
-                        (1.0 - lam[j, iR]) * tanphi * aux[GZ, j, iR], restR, fx[DIST, j, f], h_dry)
+                    fh, fn, ft, fl, s = hllc(hL, unL, utL, lam[j, iL], kg[j, iL],
+                                             hR, unR, utR, lam[j, iR], kg[j, iR], h_dry)
+                    fj = 0.0
             elif inL:
                 # right side is a wall or the domain edge: mirror state, or a copy if open and flowing out
                 ug = -unL
@@ -186,7 +194,8 @@ def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second,
 
 
 @njit(parallel=True, **_JIT)
-def y_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second, j0, j1, i0, i1, G, rowmax):
+def y_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
+             held, G, rowmax):
     """Fluxes through y faces f = j0 .. j1 of columns i0 .. i1-1 (face f lies between rows f-1 and f).
 
     The normal component is v (``HV``) and the tangential one u (``HU``); otherwise as :func:`x_fluxes`.
@@ -206,6 +215,7 @@ def y_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second,
                     G[k, f, i] = 0.0
                 continue
             w = 0.0
+            hL = unL = utL = hR = unR = utR = 0.0
             if inL:
                 hL, utL, unL = _velocity(q, jL, i, h_dry)
                 w = aux[INVA, jL, i]
@@ -214,9 +224,21 @@ def y_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second,
                 w = max(w, aux[INVA, jR, i])
             w *= fy[LEN, f, i]
             if inL and inR:
-                restL = q[HU, jL, i] == 0.0 and q[HV, jL, i] == 0.0
-                restR = q[HU, jR, i] == 0.0 and q[HV, jR, i] == 0.0
-                if second and not (restL and restR):
+                if reuse_held:
+                    hold = held[f, i] != 0
+                else:
+                    hold = (q[HU, jL, i] == 0.0 and q[HV, jL, i] == 0.0 and q[HU, jR, i] == 0.0
+                            and q[HV, jR, i] == 0.0 and (hL > 0.0 or hR > 0.0)
+                            and face_is_held(hL, kg[jL, i], aux[GY, jL, i], (1.0 - lam[jL, i]) * tanphi * aux[GZ, jL, i],
+                                             hR, kg[jR, i], aux[GY, jR, i], (1.0 - lam[jR, i]) * tanphi * aux[GZ, jR, i],
+                                             fy[DIST, f, i]))
+                    held[f, i] = hold
+                if hold:
+                    PL = 0.5 * kg[jL, i] * hL * hL
+                    PR = 0.5 * kg[jR, i] * hR * hR
+                    fh, fn, ft, fl, fj = 0.0, PL, 0.0, 0.0, PR - PL
+                    s = math.sqrt(max(kg[jL, i] * hL, kg[jR, i] * hR))
+                elif second:
                     hLL = hL
                     uLL = unL
                     vLL = utL
@@ -240,11 +262,9 @@ def y_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second,
                                              hRf, uRf, vRf, lam[jR, i], kg[jR, i], h_dry)
                     fj = 0.0
                 else:
-                    fh, fn, ft, fl, fj, s = _face(
-                        hL, unL, utL, lam[jL, i], kg[jL, i], aux[GY, jL, i],
-                        (1.0 - lam[jL, i]) * tanphi * aux[GZ, jL, i], restL,
-                        hR, unR, utR, lam[jR, i], kg[jR, i], aux[GY, jR, i],
-                        (1.0 - lam[jR, i]) * tanphi * aux[GZ, jR, i], restR, fy[DIST, f, i], h_dry)
+                    fh, fn, ft, fl, s = hllc(hL, unL, utL, lam[jL, i], kg[jL, i],
+                                             hR, unR, utR, lam[jR, i], kg[jR, i], h_dry)
+                    fj = 0.0
             elif inL:
                 ug = -unL
                 if f == ny and open_hi and unL > 0.0:
@@ -286,7 +306,7 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, tanphi, sin
     second-order Runge-Kutta step.  Resistances use gradients of ``q0``:
 
     * transverse shear (x equation) ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)`` wherever
-      ``du/dy != 0``, opposing u (the paper's ``-sgn(du/dy)`` factor makes it resist the shear of a flow that
+      ``du/dy != 0`` (beyond the same dead band as the k switch), opposing u (the paper's ``-sgn(du/dy)`` factor makes it resist the shear of a flow that
       is faster where it is deeper; we apply its magnitude as a resistance so it can stop but never drive);
     * basal Coulomb ``(1-lambda) (g_z + a_n) h tan(phi_bed)`` along the velocity, with the centripetal load
       ``a_n = max(0, C_xx u^2 + C_yy v^2)``;
@@ -369,7 +389,7 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, tanphi, sin
                         if j >= 1 and wall[j - 1, i] == 0:
                             ps = (1.0 - lam[j - 1, i]) * aux[GZ, j - 1, i] * q0[H, j - 1, i]
                             us = q0[HU, j - 1, i] / q0[H, j - 1, i] if q0[H, j - 1, i] > h_dry else 0.0
-                        if un != us:
+                        if abs(un - us) > DIV_TOL * (abs(uc) + abs(vc) + math.sqrt(aux[GZ, j, i] * h)):
                             grad = abs(pn - ps) / (fy[DIST, j, i] + fy[DIST, j + 1, i])
                             mu_ = _resist(mu_, dt * sfac * grad)
                     pe = pc
@@ -382,7 +402,7 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, tanphi, sin
                     if i >= 1 and wall[j, i - 1] == 0:
                         pw = (1.0 - lam[j, i - 1]) * aux[GZ, j, i - 1] * q0[H, j, i - 1]
                         vw = q0[HV, j, i - 1] / q0[H, j, i - 1] if q0[H, j, i - 1] > h_dry else 0.0
-                    if ve != vw:
+                    if abs(ve - vw) > DIV_TOL * (abs(uc) + abs(vc) + math.sqrt(aux[GZ, j, i] * h)):
                         grad = abs(pe - pw) / (fx[DIST, j, i] + fx[DIST, j, i + 1])
                         mv_ = _resist(mv_, dt * sfac * grad)
                 m = math.sqrt(mu_ * mu_ + mv_ * mv_)
