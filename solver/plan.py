@@ -30,6 +30,7 @@ class Plan:
     qs: np.ndarray
     lam: np.ndarray
     kap: np.ndarray
+    vel: np.ndarray
     kg: np.ndarray
     F: np.ndarray
     G: np.ndarray
@@ -79,7 +80,7 @@ def make_plan(scene: Scene, material: Material, order: int, h_dry: float | None)
     k_act, k_pass = material.k_act_pass
     e = scene.edges
     return Plan(
-        q=q, qn=q.copy(), qs=q.copy(), lam=lam, kap=np.ones((ny, nx)), kg=np.zeros((ny, nx)),
+        q=q, qn=q.copy(), qs=q.copy(), lam=lam, kap=np.ones((ny, nx)), vel=np.zeros((2, ny, nx)), kg=np.zeros((ny, nx)),
         F=np.zeros((NFLUX, ny, nx + 1)), G=np.zeros((NFLUX, ny + 1, nx)),
         held_x=np.zeros((ny, nx + 1), np.uint8), held_y=np.zeros((ny + 1, nx), np.uint8),
         rowmax_x=np.zeros(ny), rowmax_y=np.zeros(ny + 1), stats=np.zeros((ny, NSTAT)),

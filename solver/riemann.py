@@ -49,7 +49,7 @@ def earth_pressure(phi_int_rad, phi_bed_rad):
     return 2.0 * (1.0 - root) / c2 - 1.0, 2.0 * (1.0 + root) / c2 - 1.0
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", inline="always")
 def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     """HLLC flux through a face from left/right primitive states.
 

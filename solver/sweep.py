@@ -54,8 +54,9 @@ def _minmod(a, b):
 
 
 @njit(parallel=True, **_JIT)
-def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg):
-    """k_ap and ``kg = ((1 - lambda) k_ap + lambda) g_z`` for every cell of the box.
+def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg, vel):
+    """k_ap, ``kg = ((1 - lambda) k_ap + lambda) g_z`` and the velocity ``vel = (u, v)`` of every cell of the box
+    (zero below the dry threshold); the sweeps read velocities from ``vel`` rather than dividing again.
 
     The divergence uses only wet, non-wall neighbours (a dry neighbour has no velocity, and counting it would
     make every spreading front look compressive); its sign alone matters.  A velocity difference across the
@@ -70,6 +71,8 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
             h, u, v = _velocity(q, j, i, h_dry)
+            vel[0, j, i] = u
+            vel[1, j, i] = v
             k = 1.0
             if mode == MODE_ACTIVE:
                 k = k_act
@@ -100,7 +103,7 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
 
 
 @njit(parallel=True, **_JIT)
-def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
+def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
              held, F, rowmax):
     """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f)."""
     nx = q.shape[2]
@@ -120,10 +123,10 @@ def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second,
             w = 0.0
             hL = unL = utL = hR = unR = utR = 0.0
             if inL:
-                hL, unL, utL = _velocity(q, j, iL, h_dry)
+                hL, unL, utL = q[H, j, iL], vel[0, j, iL], vel[1, j, iL]
                 w = aux[INVA, j, iL]
             if inR:
-                hR, unR, utR = _velocity(q, j, iR, h_dry)
+                hR, unR, utR = q[H, j, iR], vel[0, j, iR], vel[1, j, iR]
                 w = max(w, aux[INVA, j, iR])
             w *= fx[LEN, j, f]
             if inL and inR:
@@ -147,12 +150,12 @@ def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second,
                     uLL = unL
                     vLL = utL
                     if iL >= 1 and wall[j, iL - 1] == 0:
-                        hLL, uLL, vLL = _velocity(q, j, iL - 1, h_dry)
+                        hLL, uLL, vLL = q[H, j, iL - 1], vel[0, j, iL - 1], vel[1, j, iL - 1]
                     hRR = hR
                     uRR = unR
                     vRR = utR
                     if iR + 1 < nx and wall[j, iR + 1] == 0:
-                        hRR, uRR, vRR = _velocity(q, j, iR + 1, h_dry)
+                        hRR, uRR, vRR = q[H, j, iR + 1], vel[0, j, iR + 1], vel[1, j, iR + 1]
                     dh = hR - hL
                     du = unR - unL
                     dv = utR - utL
@@ -194,7 +197,7 @@ def x_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second,
 
 
 @njit(parallel=True, **_JIT)
-def y_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
+def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
              held, G, rowmax):
     """Fluxes through y faces f = j0 .. j1 of columns i0 .. i1-1 (face f lies between rows f-1 and f).
 
@@ -217,10 +220,10 @@ def y_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second,
             w = 0.0
             hL = unL = utL = hR = unR = utR = 0.0
             if inL:
-                hL, utL, unL = _velocity(q, jL, i, h_dry)
+                hL, utL, unL = q[H, jL, i], vel[0, jL, i], vel[1, jL, i]
                 w = aux[INVA, jL, i]
             if inR:
-                hR, utR, unR = _velocity(q, jR, i, h_dry)
+                hR, utR, unR = q[H, jR, i], vel[0, jR, i], vel[1, jR, i]
                 w = max(w, aux[INVA, jR, i])
             w *= fy[LEN, f, i]
             if inL and inR:
@@ -243,12 +246,12 @@ def y_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second,
                     uLL = unL
                     vLL = utL
                     if jL >= 1 and wall[jL - 1, i] == 0:
-                        hLL, vLL, uLL = _velocity(q, jL - 1, i, h_dry)
+                        hLL, vLL, uLL = q[H, jL - 1, i], vel[0, jL - 1, i], vel[1, jL - 1, i]
                     hRR = hR
                     uRR = unR
                     vRR = utR
                     if jR + 1 < ny and wall[jR + 1, i] == 0:
-                        hRR, vRR, uRR = _velocity(q, jR + 1, i, h_dry)
+                        hRR, vRR, uRR = q[H, jR + 1, i], vel[0, jR + 1, i], vel[1, jR + 1, i]
                     dh = hR - hL
                     du = unR - unL
                     dv = utR - utL
@@ -298,12 +301,12 @@ def _resist(m, dt_force):
 
 
 @njit(parallel=True, **_JIT)
-def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, tanphi, sin_phi_int, visc, h_dry, h_tol,
+def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, vel, tanphi, sin_phi_int, visc, h_dry, h_tol,
            sources, do_y, curvature, transverse, tracer, j0, j1, i0, i1, stats):
     r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
 
     With ``a = 0, qs = q0`` this is the first-order step; ``a = 1/2, qs = q0 + dt L(q0)`` closes Heun's
-    second-order Runge-Kutta step.  Resistances use gradients of ``q0``:
+    second-order Runge-Kutta step.  Resistances use gradients of the stage state ``qs`` (velocities in ``vel``):
 
     * transverse shear (x equation) ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)`` wherever
       ``du/dy != 0`` (beyond the same dead band as the k switch), opposing u (the paper's ``-sgn(du/dy)`` factor makes it resist the shear of a flow that
@@ -370,26 +373,25 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, tanphi, sin
                 mv_ += dt * aux[GY, j, i] * h
                 lm = lam[j, i]
                 if transverse:
-                    # transverse shear on bed-normal planes, from one-sided or central differences in q0
+                    # transverse shear on bed-normal planes, from central (or, at walls and edges, one-sided)
+                    # differences of the stage state
                     sfac = sin_phi_int * kap[j, i] * h
-                    pc = (1.0 - lm) * aux[GZ, j, i] * q0[H, j, i]
-                    uc = 0.0
-                    vc = 0.0
-                    if q0[H, j, i] > h_dry:
-                        uc = q0[HU, j, i] / q0[H, j, i]
-                        vc = q0[HV, j, i] / q0[H, j, i]
+                    pc = (1.0 - lm) * aux[GZ, j, i] * hs
+                    uc = vel[0, j, i]
+                    vc = vel[1, j, i]
+                    band = DIV_TOL * (abs(uc) + abs(vc) + math.sqrt(aux[GZ, j, i] * h))
                     if do_y:
                         pn = pc
                         ps = pc
                         un = uc
                         us = uc
                         if j + 1 < ny and wall[j + 1, i] == 0:
-                            pn = (1.0 - lam[j + 1, i]) * aux[GZ, j + 1, i] * q0[H, j + 1, i]
-                            un = q0[HU, j + 1, i] / q0[H, j + 1, i] if q0[H, j + 1, i] > h_dry else 0.0
+                            pn = (1.0 - lam[j + 1, i]) * aux[GZ, j + 1, i] * qs[H, j + 1, i]
+                            un = vel[0, j + 1, i]
                         if j >= 1 and wall[j - 1, i] == 0:
-                            ps = (1.0 - lam[j - 1, i]) * aux[GZ, j - 1, i] * q0[H, j - 1, i]
-                            us = q0[HU, j - 1, i] / q0[H, j - 1, i] if q0[H, j - 1, i] > h_dry else 0.0
-                        if abs(un - us) > DIV_TOL * (abs(uc) + abs(vc) + math.sqrt(aux[GZ, j, i] * h)):
+                            ps = (1.0 - lam[j - 1, i]) * aux[GZ, j - 1, i] * qs[H, j - 1, i]
+                            us = vel[0, j - 1, i]
+                        if abs(un - us) > band:
                             grad = abs(pn - ps) / (fy[DIST, j, i] + fy[DIST, j + 1, i])
                             mu_ = _resist(mu_, dt * sfac * grad)
                     pe = pc
@@ -397,12 +399,12 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, tanphi, sin
                     ve = vc
                     vw = vc
                     if i + 1 < nx and wall[j, i + 1] == 0:
-                        pe = (1.0 - lam[j, i + 1]) * aux[GZ, j, i + 1] * q0[H, j, i + 1]
-                        ve = q0[HV, j, i + 1] / q0[H, j, i + 1] if q0[H, j, i + 1] > h_dry else 0.0
+                        pe = (1.0 - lam[j, i + 1]) * aux[GZ, j, i + 1] * qs[H, j, i + 1]
+                        ve = vel[1, j, i + 1]
                     if i >= 1 and wall[j, i - 1] == 0:
-                        pw = (1.0 - lam[j, i - 1]) * aux[GZ, j, i - 1] * q0[H, j, i - 1]
-                        vw = q0[HV, j, i - 1] / q0[H, j, i - 1] if q0[H, j, i - 1] > h_dry else 0.0
-                    if abs(ve - vw) > DIV_TOL * (abs(uc) + abs(vc) + math.sqrt(aux[GZ, j, i] * h)):
+                        pw = (1.0 - lam[j, i - 1]) * aux[GZ, j, i - 1] * qs[H, j, i - 1]
+                        vw = vel[1, j, i - 1]
+                    if abs(ve - vw) > band:
                         grad = abs(pe - pw) / (fx[DIST, j, i] + fx[DIST, j, i + 1])
                         mv_ = _resist(mv_, dt * sfac * grad)
                 m = math.sqrt(mu_ * mu_ + mv_ * mv_)

@@ -1,0 +1,1 @@
+"""Ensembles of runout simulations: parameter spaces, dask scheduling, zarr storage, statistics, command line."""

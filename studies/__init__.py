@@ -1,0 +1,1 @@
+"""Study definitions: built-in scenes, the paper's experiments and the benchmarks."""

@@ -1,0 +1,86 @@
+"""Throughput benchmark: million cell updates per second of the numba solver against a plain NumPy twin.
+
+    python -m studies.throughput [--sizes 64 128 256 512 1024] [--steps 40] [--repeat 3]
+
+Scene: a fully wet square grid on a 35 deg plane (steeper than phi_bed = 29 deg, so every cell moves and no
+face is held), dry DFE (lambda = 0), depth 5 cm with 20 % random relief, walls on all edges.  For each size it
+times ``--steps`` steps (median of ``--repeat`` runs, JIT compile excluded by a warm-up run) of first and second
+order with one thread and with all threads, and the NumPy twin of the first-order step (solver.reference) in the
+same process.  Ratios are computed within this run only; the host drifts 15-20 % between runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+import numba
+import numpy as np
+
+from solver import Material, Scene, Terrain, reference, simulate
+from solver.plan import make_plan
+
+
+def wet_scene(n: int, seed: int = 0) -> tuple[Scene, Material]:
+    t = Terrain.plane(35.0, nx=n, ny=n, dx=0.01)
+    rng = np.random.default_rng(seed)
+    h0 = 0.05 * (1.0 + 0.2 * rng.uniform(-1, 1, size=(n, n)))
+    return Scene(t, h0), Material(phi_bed=29.0, phi_int=40.0)
+
+
+def numba_rate(n, order, threads, steps, repeat) -> float:
+    numba.set_num_threads(threads)
+    scene, mat = wet_scene(n)
+    rates = []
+    for _ in range(repeat):
+        r = simulate(scene, mat, t_end=1e9, order=order, stop_at_rest=False, max_steps=steps, track_maxima=False)
+        rates.append(r.cell_updates / r.wall_time)
+    return float(np.median(rates))
+
+
+def numpy_rate(n, steps, repeat) -> float:
+    scene, mat = wet_scene(n)
+    p = make_plan(scene, mat, 1, None)
+    args = (p.aux, p.fx, p.fy, scene.walls, p.lam, (p.k_act, p.k_pass), p.mode, p.tanphi, p.sin_phi_int,
+            p.visc, p.h_dry, p.open_x, p.open_y)
+    rates = []
+    for _ in range(repeat):
+        q = p.q.copy()
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            q, _dt = reference.step(q, *args, cfl=0.8, curvature=False, transverse=True)
+        rates.append(n * n * steps / (time.perf_counter() - t0))
+    return float(np.median(rates))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[64, 128, 256, 512, 1024])
+    ap.add_argument("--steps", type=int, default=40)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--numpy-max", type=int, default=512, help="largest size timed with the NumPy twin")
+    a = ap.parse_args(argv)
+    allt = numba.config.NUMBA_NUM_THREADS
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba {numba.__version__}, "
+          f"numpy {np.__version__}, {allt} numba threads available")
+    numba_rate(32, 1, 1, 3, 1)      # warm-up: compile (or load the cache) outside the timings
+    numba_rate(32, 2, 1, 3, 1)
+    print("million cell updates per second (median of %d runs of %d steps)" % (a.repeat, a.steps))
+    hdr = f"{'grid':>6} {'o1 1thr':>8} {'o1 all':>8} {'o2 1thr':>8} {'o2 all':>8} {'numpy o1':>9} {'o1/numpy':>9}"
+    print(hdr)
+    for n in a.sizes:
+        steps = max(5, a.steps * 256 * 256 // (n * n)) if n > 256 else a.steps
+        r11 = numba_rate(n, 1, 1, steps, a.repeat)
+        r1a = numba_rate(n, 1, allt, steps, a.repeat)
+        r21 = numba_rate(n, 2, 1, steps, a.repeat)
+        r2a = numba_rate(n, 2, allt, steps, a.repeat)
+        rn = numpy_rate(n, max(3, steps // 4), a.repeat) if n <= a.numpy_max else float("nan")
+        print(f"{n:>5}² {r11 / 1e6:8.1f} {r1a / 1e6:8.1f} {r21 / 1e6:8.1f} {r2a / 1e6:8.1f} {rn / 1e6:9.2f} "
+              f"{r11 / rn:9.1f}")
+    numba.set_num_threads(allt)
+
+
+if __name__ == "__main__":
+    main()
