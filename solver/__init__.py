@@ -5,15 +5,17 @@ numpy arrays in and out, numba kernels inside; no dask, zarr or xarray here.
 >>> import numpy as np
 >>> from solver import Terrain, Scene, Material, simulate
 >>> t = Terrain.plane(slope_deg=20.0, nx=50, dx=0.01)
->>> r = simulate(Scene(t, depth=np.where(t.x < 0.1, 0.01, 0.0)[None, :]), Material(phi_bed=29, phi_int=40), 1.0)
->>> r.stop_reason, float(r.depth.max()) == 0.01      # flatter than phi_bed and gentle enough: stays put
+>>> h0 = np.full((1, 50), 0.01)                       # a uniform layer on a slope gentler than phi_bed
+>>> r = simulate(Scene(t, depth=h0), Material(phi_bed=29, phi_int=40), t_end=1.0)
+>>> r.stop_reason, bool(np.array_equal(r.depth, h0))
 ('at_rest', True)
 """
 
 from .material import Material
+from .pore_pressure import PorePressure
 from .scene import Scene
 from .simulation import Result, simulate
 from .terrain import Terrain, write_ascii_grid
 
 __version__ = "0.1.0"
-__all__ = ["Material", "Result", "Scene", "Terrain", "simulate", "write_ascii_grid", "__version__"]
+__all__ = ["Material", "PorePressure", "Result", "Scene", "Terrain", "simulate", "write_ascii_grid", "__version__"]

@@ -20,6 +20,7 @@ import numpy as np
 
 from .material import Material
 from .plan import Plan, active_box, make_plan
+from .pore_pressure import PorePressure, record_rest, relax, set_uniform, snout_flags
 from .scene import Scene
 from .state import FH, H, HU, HV, LEN
 from .sweep import (ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_KE, ST_MOVING, ST_VOL, cell_coefficients, copy_box,
@@ -86,7 +87,8 @@ def _check(name, value, lo, hi, lo_open=True, hi_open=False):
 def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl: float = 0.8,
              stop_at_rest: bool = True, *, h_dry: float | None = None, save_times=(), gauges=(),
              track_maxima: bool = True, arrival_depth: float | None = None, rest_ke_fraction: float = 1e-6,
-             rest_duration: float = 0.5, max_steps: int = 50_000_000) -> Result:
+             rest_duration: float = 0.5, max_steps: int = 50_000_000,
+             pore_pressure: PorePressure | None = None) -> Result:
     """Run one debris-flow simulation from release (t = 0) to ``t_end`` or until the mass stops.
 
     Parameters
@@ -103,6 +105,10 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     gauges : (x, y) points; the depth of the nearest cell is recorded every step (``Result.gauge_depth``).
     track_maxima : keep maximum depth and speed and the arrival time per cell (skipped, and None, if False).
     arrival_depth : depth (m) that counts as arrival; default 1e-3 of the deepest release.
+    pore_pressure : :class:`~solver.pore_pressure.PorePressure` to let λ evolve (hydrostatic before release, a
+        ramp to ``material.lambda0``, then advection and diffusive relaxation).  Without it, or for a dry
+        material (λ0 = 0 and no fluid), λ stays the constant ``material.lambda0`` and none of that code runs.
+        With it, the fixed-point rest rule is only applied after the ramp (a rising λ can remobilise a pile).
     """
     t_end = float(t_end)
     _check("t_end", t_end, 0.0, math.inf, hi_open=True)
@@ -123,6 +129,27 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     if arrival_depth is None:
         arrival_depth = 1e-3 * hmax0
     gauge_cells = [terrain.cell_index(*p) for p in gauges]
+    evolve = pore_pressure is not None and not material.dry
+    lam_rest = was_moving = snout = None
+    rest_after = 0.0
+    if evolve:
+        pp = pore_pressure
+        lam_h = material.lambda_hydrostatic if pp.lambda_hydrostatic is None else float(pp.lambda_hydrostatic)
+        plan.tracer = True
+        if pp.ramp_time > 0.0:
+            plan.lam[:] = lam_h
+        elif pp.initial is not None:
+            if np.shape(pp.initial) != (ny, nx):
+                raise ValueError(f"pore_pressure.initial must have the terrain's shape {(ny, nx)}, "
+                                 f"got {np.shape(pp.initial)}")
+            plan.lam[:] = pp.initial
+        else:
+            plan.lam[:] = material.lambda0
+        plan.q[3] = plan.q[H] * plan.lam
+        snout = np.zeros((ny, nx), np.uint8)
+        lam_rest = np.full((ny, nx), np.nan)
+        was_moving = np.zeros((ny, nx), np.uint8)
+        rest_after = pp.ramp_time
     area = terrain.cell_area
     mass0 = float(np.sum(plan.q[H] * area))
 
@@ -181,6 +208,18 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         for target in (t_next_save, t_end):   # land exactly on the times asked for
             if math.isfinite(target) and abs(t_new - target) <= 1e-12 * max(1.0, target):
                 t_new = target
+        if evolve:
+            if t_new <= pp.ramp_time and pp.ramp_time > 0.0:
+                set_uniform(plan.q, plan.lam, lam_h + (material.lambda0 - lam_h) * t_new / pp.ramp_time,
+                            j0, j1, i0, i1)
+            else:
+                if t < pp.ramp_time:    # the step that ends the ramp: start from lambda0, relax the remainder
+                    set_uniform(plan.q, plan.lam, material.lambda0, j0, j1, i0, i1)
+                snout_flags(plan.q, plan.wall, plan.fx, plan.fy, plan.h_dry, pp.snout_threshold, j0, j1, i0, i1,
+                            snout)
+                relax(plan.q, plan.lam, snout, lam_h, pp.d_body, pp.d_snout, pp.decay_constant,
+                      t_new - max(t, pp.ramp_time), plan.h_dry, j0, j1, i0, i1)
+            record_rest(plan.q, plan.lam, was_moving, lam_rest, plan.h_dry, j0, j1, i0, i1)
         t = t_new
         steps += 1
         if track_maxima:
@@ -196,7 +235,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         changed = bool(st[:, ST_CHANGED].any())
         ke = float(st[:, ST_KE].sum())
         if stop_at_rest:
-            if not moving and not changed:
+            if not moving and not changed and t >= rest_after:
                 reason = "at_rest"
                 break
             ke_peak = max(ke_peak, ke)
@@ -223,10 +262,11 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         mass_final=float(np.sum(h * area)), mass_outflow=outflow, wall_time=wall, positivity_retries=retries,
         mass_clipped=clipped, snapshot_times=np.asarray(snap_t), snapshots=np.asarray(snaps) if snaps else None,
         gauge_times=np.asarray(g_t), gauge_depth=np.asarray(g_h) if gauge_cells else None,
-        gauge_cells=gauge_cells, lam=plan.lam.copy(),
+        gauge_cells=gauge_cells, lam=plan.lam.copy(), lam_at_rest=lam_rest,
         settings=dict(order=order, cfl=cfl, h_dry=plan.h_dry, arrival_depth=arrival_depth,
                       rest_ke_fraction=rest_ke_fraction, rest_duration=rest_duration, t_end=t_end,
-                      curvature=plan.curvature, transverse=plan.transverse, y_sweep=plan.do_y),
+                      curvature=plan.curvature, transverse=plan.transverse, y_sweep=plan.do_y,
+                      pore_pressure=evolve),
     )
 
 

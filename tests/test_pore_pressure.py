@@ -1,0 +1,90 @@
+"""Evolving basal pore pressure: exact relaxation, conservative advection, snout criteria, and the dry skip."""
+
+import math
+
+import numpy as np
+import pytest
+
+from solver import Material, PorePressure, Scene, Terrain, simulate
+from solver.pore_pressure import snout_flags
+
+DEBRIS = dict(phi_bed=28.0, phi_int=42.0, lambda0=0.9, rho=2000.0, rho_f=1200.0, viscosity=0.0, fluid_fraction=0.4)
+
+
+@pytest.mark.parametrize("c_d", [math.pi ** 2 / 4, 3.0])
+def test_still_layer_relaxes_exactly(c_d):
+    t = Terrain.plane(0.0, nx=20, ny=3, dx=0.1)
+    h = 0.1
+    pp = PorePressure(d_body=1e-3, d_snout=1e-2, ramp_time=1.0, decay_constant=c_d)
+    for t_end in (0.5, 1.0, 2.0, 4.0):
+        r = simulate(Scene(t, np.full(t.shape, h)), Material(**DEBRIS), t_end, stop_at_rest=False,
+                     pore_pressure=pp)
+        lam_h = 0.6
+        if t_end <= 1.0:
+            expect = lam_h + (0.9 - lam_h) * t_end
+        else:
+            expect = lam_h + (0.9 - lam_h) * math.exp(-c_d * 1e-3 * (t_end - 1.0) / h ** 2)
+        np.testing.assert_allclose(r.lam, expect, rtol=1e-12)
+        assert np.all(r.depth == h) and np.all(r.u == 0.0)
+
+
+def test_lambda_pulse_advects_without_creating_or_losing_h_lambda():
+    # frictionless flat bed, k = 1: kappa = 1 whatever lambda, so lambda is a passive tracer of a uniform flow
+    n, dx, u0, T = 400, 0.01, 0.5, 0.6
+    t = Terrain.plane(0.0, nx=n, dx=dx)
+    mat = Material(phi_bed=0.0, phi_int=30.0, lambda0=0.9, rho=2000.0, rho_f=1200.0, earth_pressure="isotropic")
+    pulse = np.where(np.abs(t.x - 1.5) < 0.2, 0.9, 0.1)[None, :]
+    pp = PorePressure(d_body=0.0, d_snout=0.0, ramp_time=0.0, lambda_hydrostatic=0.0, initial=pulse)
+    h0 = np.full((1, n), 0.05)
+    r = simulate(Scene(t, h0, velocity=(u0, 0.0), boundary="wall"), mat, T, stop_at_rest=False, pore_pressure=pp)
+    mid = np.abs(t.x - 2.0) < 1.0                      # far from both edges at T
+    assert np.all(r.depth[0, mid] == 0.05) and np.allclose(r.u[0, mid], u0, rtol=1e-12)
+    hl0 = np.sum(h0 * pulse)
+    hl = np.sum(r.depth * r.lam)
+    assert hl == pytest.approx(hl0, rel=1e-12)          # closed box: h lambda is conserved
+    excess = (r.lam[0] - 0.1) * r.depth[0]
+    centroid = np.sum(excess * t.x) / np.sum(excess)
+    assert centroid == pytest.approx(1.5 + u0 * T, abs=dx)
+    assert r.lam.max() <= 0.9 + 1e-12 and r.lam.min() >= 0.1 - 1e-12   # no new extrema
+
+
+def test_snout_flags_follow_the_four_criteria():
+    rng = np.random.default_rng(4)
+    ny, nx = 12, 15
+    t = Terrain.plane(0.0, nx=nx, ny=ny, dx=0.1)
+    h = rng.uniform(0.01, 0.2, size=(ny, nx))
+    u, v = rng.normal(size=(ny, nx)), rng.normal(size=(ny, nx))
+    q = np.zeros((4, ny, nx))
+    q[0], q[1], q[2] = h, h * u, h * v
+    out = np.zeros((ny, nx), np.uint8)
+    eps = 1e-3
+    snout_flags(q, np.zeros((ny, nx), np.uint8), t.fx, t.fy, 1e-8, eps, 0, ny, 0, nx, out)
+    hp = np.pad(h, 1, mode="edge")
+    dhdx = (hp[1:-1, 2:] - hp[1:-1, :-2]) / np.where((np.arange(nx) == 0) | (np.arange(nx) == nx - 1), 0.1, 0.2)
+    dhdy = (hp[2:, 1:-1] - hp[:-2, 1:-1]) / np.where((np.arange(ny) == 0) | (np.arange(ny) == ny - 1), 0.1, 0.2)[:, None]
+    expect = ((u > 0) & (dhdx < -eps)) | ((u < 0) & (dhdx > eps)) | ((v > 0) & (dhdy < -eps)) | \
+        ((v < 0) & (dhdy > eps))
+    np.testing.assert_array_equal(out.astype(bool), expect)
+    assert 0 < expect.sum() < expect.size
+
+
+def test_dry_scene_identical_with_or_without_the_model():
+    t = Terrain.plane(31.4, nx=200, ny=8, dx=0.005)
+    h0 = np.zeros(t.shape)
+    h0[:, 20:40] = 0.02
+    sand = Material(phi_bed=29.0, phi_int=40.0)
+    a = simulate(Scene(t, h0), sand, 0.5, stop_at_rest=False)
+    b = simulate(Scene(t, h0), sand, 0.5, stop_at_rest=False, pore_pressure=PorePressure())
+    assert np.array_equal(a.depth, b.depth) and not b.settings["pore_pressure"]
+
+
+def test_pore_pressure_lengthens_runout_and_is_recorded_at_deposition():
+    t = Terrain.profile((31.0, 2.5), breaks=(8.0,), radii=(2.0,), nx=300, dx=0.05)
+    h0 = np.where((t.x > 0.5) & (t.x < 1.5), 0.3, 0.0)[None, :]
+    dry = simulate(Scene(t, h0), Material(**{**DEBRIS, "lambda0": 0.0, "rho_f": 0.0}), 20.0)
+    wet = simulate(Scene(t, h0), Material(**DEBRIS), 20.0, pore_pressure=PorePressure())
+    front = lambda r: t.x[np.flatnonzero(r.depth[0] > 1e-3)[-1]]
+    assert front(wet) > front(dry) + 1.0
+    dep = wet.depth[0] > 1e-3
+    assert np.all(np.isfinite(wet.lam_at_rest[0, dep]) | (wet.u[0, dep] != 0))
+    assert np.nanmax(wet.lam_at_rest) <= 0.9 and np.nanmin(wet.lam_at_rest) >= 0.6
