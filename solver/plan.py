@@ -14,7 +14,7 @@ import numpy as np
 
 from .material import Material
 from .scene import Scene
-from .state import HU, HV, H, NFLUX, NSTATE
+from .state import HU, HV, H, NFLUX, NPRIM, NSTATE
 from .sweep import MODE_ACTIVE, MODE_ISOTROPIC, MODE_PASSIVE, MODE_SWITCHING, NSTAT
 
 _MODES = {"switching": MODE_SWITCHING, "active": MODE_ACTIVE, "passive": MODE_PASSIVE,
@@ -31,6 +31,7 @@ class Plan:
     lam: np.ndarray
     kap: np.ndarray
     vel: np.ndarray
+    P: np.ndarray
     kg: np.ndarray
     F: np.ndarray
     G: np.ndarray
@@ -80,8 +81,8 @@ def make_plan(scene: Scene, material: Material, order: int, h_dry: float | None)
     k_act, k_pass = material.k_act_pass
     e = scene.edges
     return Plan(
-        q=q, qn=q.copy(), qs=q.copy(), lam=lam, kap=np.ones((ny, nx)), vel=np.zeros((2, ny, nx)), kg=np.zeros((ny, nx)),
-        F=np.zeros((NFLUX, ny, nx + 1)), G=np.zeros((NFLUX, ny + 1, nx)),
+        q=q, qn=q.copy(), qs=q.copy(), lam=lam, kap=np.ones((ny, nx)), vel=np.zeros((2, ny, nx)), P=np.zeros((ny, NPRIM, nx)), kg=np.zeros((ny, nx)),
+        F=np.zeros((ny, NFLUX, nx + 1)), G=np.zeros((ny + 1, NFLUX, nx)),
         held_x=np.zeros((ny, nx + 1), np.uint8), held_y=np.zeros((ny + 1, nx), np.uint8),
         rowmax_x=np.zeros(ny), rowmax_y=np.zeros(ny + 1), stats=np.zeros((ny, NSTAT)),
         aux=t.aux, fx=t.fx, fy=t.fy, wall=scene.walls.astype(np.uint8),

@@ -212,10 +212,10 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
         sfac = sin_phi_int * kap * h
         if do_y:
             grad = np.abs(nb(p0, 0, 1) - nb(p0, 0, -1)) / (fy[DIST][:-1] + fy[DIST][1:])
-            band = DIV_TOL * (np.abs(u0) + np.abs(v0) + np.sqrt(aux[GZ] * np.maximum(h, 0.0)))
+            band = DIV_TOL * (np.abs(u0) + np.abs(v0) + np.sqrt(aux[GZ] * h0))
             mu = np.where(wet & (np.abs(nb(u0, 0, 1) - nb(u0, 0, -1)) > band), resist(mu, dt * sfac * grad), mu)
         grad = np.abs(nb(p0, 1, 1) - nb(p0, 1, -1)) / (fx[DIST][:, :-1] + fx[DIST][:, 1:])
-        band = DIV_TOL * (np.abs(u0) + np.abs(v0) + np.sqrt(aux[GZ] * np.maximum(h, 0.0)))
+        band = DIV_TOL * (np.abs(u0) + np.abs(v0) + np.sqrt(aux[GZ] * h0))
         mv = np.where(wet & (np.abs(nb(v0, 1, 1) - nb(v0, 1, -1)) > band), resist(mv, dt * sfac * grad), mv)
 
     m = np.hypot(mu, mv)

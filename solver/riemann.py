@@ -137,3 +137,58 @@ def face_is_held(hL, kgL, gnL, muL, hR, kgR, gnR, muR, dist):
     drive = 0.5 * (kgL * hL * hL - kgR * hR * hR) + 0.5 * (gnL * hL + gnR * hR) * dist
     resist = 0.5 * (muL * hL + muR * hR) * dist
     return abs(drive) <= resist
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hllc_select(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
+    """:func:`hllc` written with selects only (no early return), so that a loop over faces can vectorise.
+
+    Same arguments and results; the dry-dry face gives zeros.  Denominators that vanish in branches that are
+    not selected are replaced by 1 so that no NaN is ever formed.
+    """
+    wetL = hL > h_dry
+    wetR = hR > h_dry
+    hL = hL if wetL else 0.0
+    unL = unL if wetL else 0.0
+    utL = utL if wetL else 0.0
+    hR = hR if wetR else 0.0
+    unR = unR if wetR else 0.0
+    utR = utR if wetR else 0.0
+    cL = math.sqrt(kgL * hL)
+    cR = math.sqrt(kgR * hR)
+    PL = 0.5 * kgL * hL * hL
+    PR = 0.5 * kgR * hR * hR
+    c_star = max(0.0, 0.5 * (cL + cR) + 0.25 * (unL - unR))
+    h_star = c_star * c_star / (0.5 * (kgL + kgR))
+    qL = math.sqrt(0.5 * (h_star + hL) * h_star / (hL * hL if wetL else 1.0)) if h_star > hL else 1.0
+    qR = math.sqrt(0.5 * (h_star + hR) * h_star / (hR * hR if wetR else 1.0)) if h_star > hR else 1.0
+    SL = unL - cL * qL
+    SR = unR + cR * qR
+    mL = hL * (SL - unL)
+    mR = hR * (SR - unR)
+    den = mL - mR
+    SM = (PR - PL + mL * unL - mR * unR) / (den if den != 0.0 else 1.0)
+    dryR = wetL and not wetR
+    dryL = wetR and not wetL
+    SL = unL - cL if dryR else (unR - 2.0 * cR if dryL else SL)
+    SR = unL + 2.0 * cL if dryR else (unR + cR if dryL else SR)
+    SM = SR if dryR else (SL if dryL else SM)
+    dL = SL - SM
+    dR = SR - SM
+    hsL = hL * (SL - unL) / (dL if dL != 0.0 else 1.0)
+    hsR = hR * (SR - unR) / (dR if dR != 0.0 else 1.0)
+    fhL = hL * unL
+    fhR = hR * unR
+    left = SL >= 0.0
+    right = SR <= 0.0
+    starL = SM >= 0.0
+    fh_sL = fhL + SL * (hsL - hL)
+    fh_sR = fhR + SR * (hsR - hR)
+    fh = fhL if left else (fhR if right else (fh_sL if starL else fh_sR))
+    fn = fhL * unL + PL if left else (fhR * unR + PR if right else (
+        fhL * unL + PL + SL * (hsL * SM - hL * unL) if starL else fhR * unR + PR + SR * (hsR * SM - hR * unR)))
+    ft = fh * (utL if (left or (not right and starL)) else utR)
+    fl = fh * (lamL if (left or (not right and starL)) else lamR)
+    wet = wetL or wetR
+    return (fh if wet else 0.0, fn if wet else 0.0, ft if wet else 0.0, fl if wet else 0.0,
+            max(abs(SL), abs(SR)) if wet else 0.0)

@@ -274,13 +274,13 @@ def _fluxes(plan: Plan, q: np.ndarray, box, order: int, reuse_held: bool = False
     """Coefficients and fluxes of state ``q`` over ``box``; returns ``max(|S| L/A)_x + max(|S| L/A)_y``."""
     j0, j1, i0, i1 = box
     p = plan
-    cell_coefficients(q, p.aux, p.wall, p.lam, p.k_act, p.k_pass, p.mode, p.h_dry, j0, j1, i0, i1, p.kap, p.kg, p.vel)
+    cell_coefficients(q, p.aux, p.wall, p.lam, p.k_act, p.k_pass, p.mode, p.h_dry, j0, j1, i0, i1, p.kap, p.kg, p.vel, p.P)
     second = order == 2
-    x_fluxes(q, p.vel, p.kg, p.lam, p.aux, p.fx, p.wall, p.tanphi, p.h_dry, p.open_x[0], p.open_x[1], second, reuse_held,
+    x_fluxes(q, p.vel, p.P, p.kg, p.lam, p.aux, p.fx, p.wall, p.tanphi, p.h_dry, p.open_x[0], p.open_x[1], second, reuse_held,
              j0, j1, i0, i1, p.held_x, p.F, p.rowmax_x)
     rate = float(p.rowmax_x[j0:j1].max())
     if p.do_y:
-        y_fluxes(q, p.vel, p.kg, p.lam, p.aux, p.fy, p.wall, p.tanphi, p.h_dry, p.open_y[0], p.open_y[1], second,
+        y_fluxes(q, p.vel, p.P, p.kg, p.lam, p.aux, p.fy, p.wall, p.tanphi, p.h_dry, p.open_y[0], p.open_y[1], second,
                  reuse_held, j0, j1, i0, i1, p.held_y, p.G, p.rowmax_y)
         rate += float(p.rowmax_y[j0:j1 + 1].max())
     return rate
@@ -293,21 +293,21 @@ def _edge_outflow(plan: Plan, box) -> float:
     p = plan
     out = 0.0
     if p.open_x[0] and i0 == 0:
-        out -= float(np.dot(p.fx[LEN, j0:j1, 0], p.F[FH, j0:j1, 0]))
+        out -= float(np.dot(p.fx[LEN, j0:j1, 0], p.F[j0:j1, FH, 0]))
     if p.open_x[1] and i1 == nx:
-        out += float(np.dot(p.fx[LEN, j0:j1, nx], p.F[FH, j0:j1, nx]))
+        out += float(np.dot(p.fx[LEN, j0:j1, nx], p.F[j0:j1, FH, nx]))
     if p.do_y:
         if p.open_y[0] and j0 == 0:
-            out -= float(np.dot(p.fy[LEN, 0, i0:i1], p.G[FH, 0, i0:i1]))
+            out -= float(np.dot(p.fy[LEN, 0, i0:i1], p.G[0, FH, i0:i1]))
         if p.open_y[1] and j1 == ny:
-            out += float(np.dot(p.fy[LEN, ny, i0:i1], p.G[FH, ny, i0:i1]))
+            out += float(np.dot(p.fy[LEN, ny, i0:i1], p.G[ny, FH, i0:i1]))
     return out
 
 
 def _update(plan: Plan, q0, qs, qn, a, dt, box, sources: bool):
     p = plan
     j0, j1, i0, i1 = box
-    update(q0, qs, qn, a, dt, p.F, p.G, p.aux, p.fx, p.fy, p.wall, p.lam, p.kap, p.kg, p.vel, p.tanphi, p.sin_phi_int,
+    update(q0, qs, qn, a, dt, p.F, p.G, p.aux, p.fx, p.fy, p.wall, p.lam, p.kap, p.kg, p.P, p.tanphi, p.sin_phi_int,
            p.visc, p.h_dry, p.h_tol, sources, p.do_y, p.curvature, p.transverse, p.tracer, j0, j1, i0, i1, p.stats)
     return float(p.stats[j0:j1, ST_HMIN].min()) >= 0.0
 

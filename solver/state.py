@@ -17,11 +17,19 @@ Face geometry ``fx[k, j, f]`` (x faces, f = 0..nx) and ``fy[k, f, i]`` (y faces,
     LEN   face length along the bed (m)
     DIST  bed distance between the centres of the two cells that share the face (m)
 
-Face fluxes ``F[k, j, f]`` returned by the sweeps, in the face's normal/tangential frame:
+Face fluxes ``F[j, k, f]`` (x faces) and ``G[f, k, i]`` (y faces) returned by the sweeps, in the face's
+normal/tangential frame (the component index sits in the middle so that one row of faces is one contiguous
+2-D block, which lets the vector pass of the sweeps use a single base pointer):
     FH, FN, FT, FL  mass, normal momentum, tangential momentum and tracer flux seen by the left (lower) cell
     FJ              normal-momentum jump: the right (upper) cell sees FN + FJ.  Zero except on faces held by
                     static Coulomb friction, where each side feels its own hydrostatic pressure (the bed takes up
                     the difference).
+    FS              ``|S| L / A`` of the face (time-step bound)
+
+Packed primitives ``P[j, k, i]`` written once per stage by ``cell_coefficients`` for the vector pass:
+    PH, PU, PV, PLAM, PKG, PINVA, PWALL   depth, velocities, lambda, kappa g_z, 1/area, wall flag (0/1)
+    PSTRESS   (1 - lambda) g_z h, the effective basal normal stress per unit density (transverse shear)
+    PBAND     dead band of velocity differences, DIV_TOL (|u| + |v| + sqrt(g_z h)) (k switch, shear switch)
 """
 
 H, HU, HV, HL = 0, 1, 2, 3
@@ -33,5 +41,8 @@ NAUX = 6
 LEN, DIST = 0, 1
 NFACE = 2
 
-FH, FN, FT, FL, FJ = 0, 1, 2, 3, 4
-NFLUX = 5
+FH, FN, FT, FL, FJ, FS = 0, 1, 2, 3, 4, 5
+NFLUX = 6
+
+PH, PU, PV, PLAM, PKG, PINVA, PWALL, PSTRESS, PBAND = 0, 1, 2, 3, 4, 5, 6, 7, 8
+NPRIM = 9

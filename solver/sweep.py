@@ -25,8 +25,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .riemann import face_is_held, hllc
-from .state import CXX, CYY, DIST, FH, FJ, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN
+from .riemann import face_is_held, hllc, hllc_select
+from .state import (CXX, CYY, DIST, FH, FJ, FL, FN, FS, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, PH, PINVA,
+                    PBAND, PKG, PLAM, PSTRESS, PU, PV, PWALL)
 
 MODE_SWITCHING, MODE_ACTIVE, MODE_PASSIVE, MODE_ISOTROPIC = 0, 1, 2, 3
 DIV_TOL = 1e-3
@@ -36,6 +37,7 @@ ST_HMIN, ST_MOVING, ST_CHANGED, ST_KE, ST_VOL, ST_ILO, ST_IHI, ST_CLIPPED = rang
 NSTAT = 8
 
 _JIT = dict(cache=True, error_model="numpy")
+NF = 6
 
 
 @njit(inline="always", **_JIT)
@@ -54,9 +56,9 @@ def _minmod(a, b):
 
 
 @njit(parallel=True, **_JIT)
-def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg, vel):
+def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg, vel, P):
     """k_ap, ``kg = ((1 - lambda) k_ap + lambda) g_z`` and the velocity ``vel = (u, v)`` of every cell of the box
-    (zero below the dry threshold); the sweeps read velocities from ``vel`` rather than dividing again.
+    (zero below the dry threshold), and the packed primitives ``P`` for the vector pass of the sweeps.
 
     The divergence uses only wet, non-wall neighbours (a dry neighbour has no velocity, and counting it would
     make every spreading front look compressive); its sign alone matters.  A velocity difference across the
@@ -66,13 +68,31 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
     rarefaction was seen to break into oscillations far outside the physical domain of dependence.
     """
     ny, nx = q.shape[1], q.shape[2]
+    # velocities first (one division per cell), so that the divergence below divides nothing
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
-            h, u, v = _velocity(q, j, i, h_dry)
+            h = q[H, j, i]
+            wet = h > h_dry
+            u = q[HU, j, i] / h if wet else 0.0
+            v = q[HV, j, i] / h if wet else 0.0
             vel[0, j, i] = u
             vel[1, j, i] = v
+            P[j, PH, i] = h
+            P[j, PU, i] = u
+            P[j, PV, i] = v
+            P[j, PINVA, i] = aux[INVA, j, i]
+            P[j, PWALL, i] = 1.0 if wall[j, i] != 0 else 0.0
+            P[j, PSTRESS, i] = (1.0 - lam[j, i]) * aux[GZ, j, i] * h
+            P[j, PBAND, i] = DIV_TOL * (abs(u) + abs(v) + math.sqrt(aux[GZ, j, i] * h))
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            h = q[H, j, i]
+            u = vel[0, j, i]
+            v = vel[1, j, i]
             k = 1.0
             if mode == MODE_ACTIVE:
                 k = k_act
@@ -84,41 +104,92 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
                 vn = v
                 vs = v
                 if i + 1 < nx and wall[j, i + 1] == 0 and q[H, j, i + 1] > h_dry:
-                    ue = q[HU, j, i + 1] / q[H, j, i + 1]
+                    ue = vel[0, j, i + 1]
                 if i >= 1 and wall[j, i - 1] == 0 and q[H, j, i - 1] > h_dry:
-                    uw = q[HU, j, i - 1] / q[H, j, i - 1]
+                    uw = vel[0, j, i - 1]
                 if j + 1 < ny and wall[j + 1, i] == 0 and q[H, j + 1, i] > h_dry:
-                    vn = q[HV, j + 1, i] / q[H, j + 1, i]
+                    vn = vel[1, j + 1, i]
                 if j >= 1 and wall[j - 1, i] == 0 and q[H, j - 1, i] > h_dry:
-                    vs = q[HV, j - 1, i] / q[H, j - 1, i]
+                    vs = vel[1, j - 1, i]
                 div = (ue - uw) + (vn - vs)
-                tol = DIV_TOL * (abs(u) + abs(v) + math.sqrt(aux[GZ, j, i] * h))
-                if div > tol:
-                    k = k_act
-                elif div < -tol:
-                    k = k_pass
+                tol = P[j, PBAND, i]
+                k = k_act if div > tol else (k_pass if div < -tol else 1.0)
             kap[j, i] = k
             lm = lam[j, i]
-            kg[j, i] = ((1.0 - lm) * k + lm) * aux[GZ, j, i]
+            kgc = ((1.0 - lm) * k + lm) * aux[GZ, j, i]
+            kg[j, i] = kgc
+            P[j, PLAM, i] = lm
+            P[j, PKG, i] = kgc
+
+
+@njit(**_JIT)
+def _fast_faces(XL, XR, n_un, n_ut, length, h_dry, Y):
+    """Vector pass over m faces: HLLC (select form) from packed primitives of the left cells ``XL[:, k]`` and
+    right cells ``XR[:, k]`` into ``Y[:, k]``, with ``|S| L/A`` in ``Y[FS, k]`` for ordinary faces (both sides
+    fluid, not both at rest; 0 otherwise).  ``n_un, n_ut`` pick the normal and tangential velocity rows.
+
+    All arguments are C-contiguous blocks and the loop holds no reduction: with fewer base pointers than
+    LLVM's budget of runtime alias checks, this is the layout that vectorises (4 faces per AVX2 instruction).
+    """
+    for k in range(Y.shape[1]):
+        uL = XL[n_un, k]
+        vL = XL[n_ut, k]
+        uR = XR[n_un, k]
+        vR = XR[n_ut, k]
+        fh, fn, ft, fl, s = hllc_select(XL[PH, k], uL, vL, XL[PLAM, k], XL[PKG, k],
+                                        XR[PH, k], uR, vR, XR[PLAM, k], XR[PKG, k], h_dry)
+        Y[FH, k] = fh
+        Y[FN, k] = fn
+        Y[FT, k] = ft
+        Y[FL, k] = fl
+        Y[FJ, k] = 0.0
+        ordinary = (XL[PWALL, k] + XR[PWALL, k] == 0.0) and not (uL == 0.0 and vL == 0.0 and uR == 0.0
+                                                                  and vR == 0.0)
+        Y[FS, k] = s * length[k] * max(XL[PINVA, k], XR[PINVA, k]) if ordinary else 0.0
+
+
+@njit(inline="always", **_JIT)
+def _fast_row(P, jL, jR, lo, kr, m, n_un, n_ut, length, h_dry, Fout, f0):
+    """Copy the primitives of m left cells (row jL from column lo) and right cells (row jR from column lo+kr)
+    into contiguous scratch blocks, run :func:`_fast_faces`, and copy the fluxes into ``Fout[:, f0:f0+m]``."""
+    XL = np.empty((P.shape[1], m))
+    XR = np.empty((P.shape[1], m))
+    Y = np.empty((NF, m))
+    Lb = np.empty(m)
+    for r in range(P.shape[1]):
+        XL[r, :] = P[jL, r, lo:lo + m]
+        XR[r, :] = P[jR, r, lo + kr:lo + kr + m]
+    Lb[:] = length
+    _fast_faces(XL, XR, n_un, n_ut, Lb, h_dry, Y)
+    for r in range(NF):
+        Fout[r, f0:f0 + m] = Y[r, :]
 
 
 @njit(parallel=True, **_JIT)
-def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
+def x_fluxes(q, vel, P, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
              held, F, rowmax):
     """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f)."""
     nx = q.shape[2]
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         smax = 0.0
+        lo = max(i0, 1)
+        hi = min(i1, nx - 1)
+        if not second and hi >= lo:
+            _fast_row(P, j, j, lo - 1, 1, hi + 1 - lo, PU, PV, fx[LEN, j, lo:hi + 1], h_dry, F[j], lo)
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
             iL = f - 1
             iR = f
             inL = iL >= 0 and wall[j, iL] == 0
             inR = iR < nx and wall[j, iR] == 0
+            if not second and inL and inR and not (vel[0, j, iL] == 0.0 and vel[1, j, iL] == 0.0
+                                                    and vel[0, j, iR] == 0.0 and vel[1, j, iR] == 0.0):
+                smax = max(smax, F[j, FS, f])
+                continue    # an ordinary interior face: done by the vector pass
             if not inL and not inR:
-                for k in range(5):
-                    F[k, j, f] = 0.0
+                for k in range(NF):
+                    F[j, k, f] = 0.0
                 continue
             w = 0.0
             hL = unL = utL = hR = unR = utR = 0.0
@@ -187,17 +258,17 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, se
                 fh, fn, ft, fl, s = hllc(hR, ug, utR, lam[j, iR], kg[j, iR],
                                          hR, unR, utR, lam[j, iR], kg[j, iR], h_dry)
                 fj = 0.0
-            F[FH, j, f] = fh
-            F[FN, j, f] = fn
-            F[FT, j, f] = ft
-            F[FL, j, f] = fl
-            F[FJ, j, f] = fj
+            F[j, FH, f] = fh
+            F[j, FN, f] = fn
+            F[j, FT, f] = ft
+            F[j, FL, f] = fl
+            F[j, FJ, f] = fj
             smax = max(smax, s * w)
         rowmax[j] = smax
 
 
 @njit(parallel=True, **_JIT)
-def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
+def y_fluxes(q, vel, P, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
              held, G, rowmax):
     """Fluxes through y faces f = j0 .. j1 of columns i0 .. i1-1 (face f lies between rows f-1 and f).
 
@@ -209,13 +280,19 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, se
         jL = f - 1
         jR = f
         smax = 0.0
+        if not second and jL >= 0 and jR < ny and i1 > i0:
+            _fast_row(P, jL, jR, i0, 0, i1 - i0, PV, PU, fy[LEN, f, i0:i1], h_dry, G[f], i0)
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
             inL = jL >= 0 and wall[jL, i] == 0
             inR = jR < ny and wall[jR, i] == 0
+            if not second and inL and inR and not (vel[0, jL, i] == 0.0 and vel[1, jL, i] == 0.0
+                                                    and vel[0, jR, i] == 0.0 and vel[1, jR, i] == 0.0):
+                smax = max(smax, G[f, FS, i])
+                continue
             if not inL and not inR:
-                for k in range(5):
-                    G[k, f, i] = 0.0
+                for k in range(NF):
+                    G[f, k, i] = 0.0
                 continue
             w = 0.0
             hL = unL = utL = hR = unR = utR = 0.0
@@ -282,11 +359,11 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, se
                 fh, fn, ft, fl, s = hllc(hR, ug, utR, lam[jR, i], kg[jR, i],
                                          hR, unR, utR, lam[jR, i], kg[jR, i], h_dry)
                 fj = 0.0
-            G[FH, f, i] = fh
-            G[FN, f, i] = fn
-            G[FT, f, i] = ft
-            G[FL, f, i] = fl
-            G[FJ, f, i] = fj
+            G[f, FH, i] = fh
+            G[f, FN, i] = fn
+            G[f, FT, i] = ft
+            G[f, FL, i] = fl
+            G[f, FJ, i] = fj
             smax = max(smax, s * w)
         rowmax[f] = smax
 
@@ -294,14 +371,11 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, se
 @njit(inline="always", **_JIT)
 def _resist(m, dt_force):
     """Impulse that reduces |m| by dt_force and never past zero."""
-    a = abs(m)
-    if a <= dt_force:
-        return 0.0
-    return m - dt_force if m > 0.0 else m + dt_force
+    return 0.0 if abs(m) <= dt_force else (m - dt_force if m > 0.0 else m + dt_force)
 
 
 @njit(parallel=True, **_JIT)
-def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, vel, tanphi, sin_phi_int, visc, h_dry, h_tol,
+def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, h_dry, h_tol,
            sources, do_y, curvature, transverse, tracer, j0, j1, i0, i1, stats):
     r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
 
@@ -338,20 +412,20 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, vel, tanphi
             Le = fx[LEN, j, i + 1]
             hs = qs[H, j, i]
             Ps = 0.5 * kg[j, i] * hs * hs
-            dh = Le * F[FH, j, i + 1] - Lw * F[FH, j, i]
-            dmu = Le * F[FN, j, i + 1] - Lw * (F[FN, j, i] + F[FJ, j, i]) - Ps * (Le - Lw)
-            dmv = Le * F[FT, j, i + 1] - Lw * F[FT, j, i]
+            dh = Le * F[j, FH, i + 1] - Lw * F[j, FH, i]
+            dmu = Le * F[j, FN, i + 1] - Lw * (F[j, FN, i] + F[j, FJ, i]) - Ps * (Le - Lw)
+            dmv = Le * F[j, FT, i + 1] - Lw * F[j, FT, i]
             dl = 0.0
             if tracer:
-                dl = Le * F[FL, j, i + 1] - Lw * F[FL, j, i]
+                dl = Le * F[j, FL, i + 1] - Lw * F[j, FL, i]
             if do_y:
                 Ls = fy[LEN, j, i]
                 Ln = fy[LEN, j + 1, i]
-                dh += Ln * G[FH, j + 1, i] - Ls * G[FH, j, i]
-                dmv += Ln * G[FN, j + 1, i] - Ls * (G[FN, j, i] + G[FJ, j, i]) - Ps * (Ln - Ls)
-                dmu += Ln * G[FT, j + 1, i] - Ls * G[FT, j, i]
+                dh += Ln * G[j + 1, FH, i] - Ls * G[j, FH, i]
+                dmv += Ln * G[j + 1, FN, i] - Ls * (G[j, FN, i] + G[j, FJ, i]) - Ps * (Ln - Ls)
+                dmu += Ln * G[j + 1, FT, i] - Ls * G[j, FT, i]
                 if tracer:
-                    dl += Ln * G[FL, j + 1, i] - Ls * G[FL, j, i]
+                    dl += Ln * G[j + 1, FL, i] - Ls * G[j, FL, i]
             c = dt * inva
             b = 1.0 - a
             h = a * q0[H, j, i] + b * (hs - c * dh)
@@ -374,39 +448,37 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, vel, tanphi
                 lm = lam[j, i]
                 if transverse:
                     # transverse shear on bed-normal planes, from central (or, at walls and edges, one-sided)
-                    # differences of the stage state
-                    sfac = sin_phi_int * kap[j, i] * h
-                    pc = (1.0 - lm) * aux[GZ, j, i] * hs
-                    uc = vel[0, j, i]
-                    vc = vel[1, j, i]
-                    band = DIV_TOL * (abs(uc) + abs(vc) + math.sqrt(aux[GZ, j, i] * h))
+                    # differences of the stage state; the per-cell ingredients come packed in P
+                    sfac = dt * sin_phi_int * kap[j, i] * h
+                    pc = P[j, PSTRESS, i]
+                    uc = P[j, PU, i]
+                    vc = P[j, PV, i]
+                    band = P[j, PBAND, i]
                     if do_y:
                         pn = pc
                         ps = pc
                         un = uc
                         us = uc
                         if j + 1 < ny and wall[j + 1, i] == 0:
-                            pn = (1.0 - lam[j + 1, i]) * aux[GZ, j + 1, i] * qs[H, j + 1, i]
-                            un = vel[0, j + 1, i]
+                            pn = P[j + 1, PSTRESS, i]
+                            un = P[j + 1, PU, i]
                         if j >= 1 and wall[j - 1, i] == 0:
-                            ps = (1.0 - lam[j - 1, i]) * aux[GZ, j - 1, i] * qs[H, j - 1, i]
-                            us = vel[0, j - 1, i]
-                        if abs(un - us) > band:
-                            grad = abs(pn - ps) / (fy[DIST, j, i] + fy[DIST, j + 1, i])
-                            mu_ = _resist(mu_, dt * sfac * grad)
+                            ps = P[j - 1, PSTRESS, i]
+                            us = P[j - 1, PU, i]
+                        grad = abs(pn - ps) / (fy[DIST, j, i] + fy[DIST, j + 1, i])
+                        mu_ = _resist(mu_, sfac * grad if abs(un - us) > band else 0.0)
                     pe = pc
                     pw = pc
                     ve = vc
                     vw = vc
                     if i + 1 < nx and wall[j, i + 1] == 0:
-                        pe = (1.0 - lam[j, i + 1]) * aux[GZ, j, i + 1] * qs[H, j, i + 1]
-                        ve = vel[1, j, i + 1]
+                        pe = P[j, PSTRESS, i + 1]
+                        ve = P[j, PV, i + 1]
                     if i >= 1 and wall[j, i - 1] == 0:
-                        pw = (1.0 - lam[j, i - 1]) * aux[GZ, j, i - 1] * qs[H, j, i - 1]
-                        vw = vel[1, j, i - 1]
-                    if abs(ve - vw) > band:
-                        grad = abs(pe - pw) / (fx[DIST, j, i] + fx[DIST, j, i + 1])
-                        mv_ = _resist(mv_, dt * sfac * grad)
+                        pw = P[j, PSTRESS, i - 1]
+                        vw = P[j, PV, i - 1]
+                    grad = abs(pe - pw) / (fx[DIST, j, i] + fx[DIST, j, i + 1])
+                    mv_ = _resist(mv_, sfac * grad if abs(ve - vw) > band else 0.0)
                 m = math.sqrt(mu_ * mu_ + mv_ * mv_)
                 if m > 0.0:
                     load = aux[GZ, j, i]
@@ -414,7 +486,9 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, vel, tanphi
                         u = mu_ / h
                         v = mv_ / h
                         load += max(0.0, aux[CXX, j, i] * u * u + aux[CYY, j, i] * v * v)
-                    res = (1.0 - lm) * load * h * tanphi + visc * m / (h * h)
+                    res = (1.0 - lm) * load * h * tanphi
+                    if visc > 0.0:
+                        res += visc * m / (h * h)
                     mnew = m - dt * res
                     if mnew <= 0.0:
                         mu_ = 0.0

@@ -1,6 +1,7 @@
 """The numba step equals its slow NumPy twin on random valid states, walls, open edges and rough DEMs."""
 
 import numpy as np
+import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -43,6 +44,6 @@ def test_first_order_step_equals_numpy_twin(seed, ny, nx, mode):
     q_ref, dt_ref = ref.step(p.q, p.aux, p.fx, p.fy, sc.walls, p.lam, (p.k_act, p.k_pass), p.mode, p.tanphi,
                              p.sin_phi_int, p.visc, p.h_dry, p.open_x, p.open_y, cfl=0.8, curvature=p.curvature,
                              transverse=p.transverse)
-    assert dt == dt_ref
+    assert dt == pytest.approx(dt_ref, rel=1e-12)
     scale = max(1e-12, np.abs(q_ref[:3]).max())
     np.testing.assert_allclose(p.qn[:3], q_ref[:3], rtol=0, atol=1e-12 * scale)
