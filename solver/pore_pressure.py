@@ -33,6 +33,8 @@ class PorePressure:
     """Parameters of the evolving basal pore-pressure ratio; ``lambda_hydrostatic=None`` means rho_f / rho.
 
     ``initial`` (with ``ramp_time = 0`` only) is an (ny, nx) field of λ at release, in place of a uniform λ0.
+    ``drained_snouts=True`` relaxes coarse snouts towards λ = 0 instead of hydrostatic (an unsaturated,
+    free-draining front that carries no pore pressure; off by default, as in physics.md).
     """
 
     d_body: float = 1e-4
@@ -42,6 +44,7 @@ class PorePressure:
     decay_constant: float = math.pi ** 2 / 4.0
     lambda_hydrostatic: float | None = None
     initial: np.ndarray | None = None
+    drained_snouts: bool = False
 
     def __post_init__(self):
         for name, lo in (("d_body", 0.0), ("d_snout", 0.0), ("ramp_time", 0.0), ("snout_threshold", 0.0),
@@ -105,7 +108,7 @@ def snout_flags(q, wall, fx, fy, h_dry, eps, j0, j1, i0, i1, out):
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def relax(q, lam, snout, lam_h, d_body, d_snout, c_d, dt, h_dry, j0, j1, i0, i1):
+def relax(q, lam, snout, lam_h, d_body, d_snout, c_d, dt, h_dry, drained, j0, j1, i0, i1):
     """Exact exponential relaxation of λ = hλ/h towards ``lam_h`` over dt; writes λ into ``lam`` and hλ into q."""
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
@@ -116,9 +119,11 @@ def relax(q, lam, snout, lam_h, d_body, d_snout, c_d, dt, h_dry, j0, j1, i0, i1)
                 lam[j, i] = lam_h
                 q[HL, j, i] = h * lam_h
                 continue
-            d = d_snout if snout[j, i] != 0 else d_body
+            front = snout[j, i] != 0
+            d = d_snout if front else d_body
+            target = 0.0 if front and drained else lam_h
             lm = q[HL, j, i] / h
-            lm = lam_h + (lm - lam_h) * math.exp(-c_d * d * dt / (h * h))
+            lm = target + (lm - target) * math.exp(-c_d * d * dt / (h * h))
             lm = min(1.0, max(0.0, lm))
             lam[j, i] = lm
             q[HL, j, i] = h * lm

@@ -218,7 +218,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
                 snout_flags(plan.q, plan.wall, plan.fx, plan.fy, plan.h_dry, pp.snout_threshold, j0, j1, i0, i1,
                             snout)
                 relax(plan.q, plan.lam, snout, lam_h, pp.d_body, pp.d_snout, pp.decay_constant,
-                      t_new - max(t, pp.ramp_time), plan.h_dry, j0, j1, i0, i1)
+                      t_new - max(t, pp.ramp_time), plan.h_dry, pp.drained_snouts, j0, j1, i0, i1)
             record_rest(plan.q, plan.lam, was_moving, lam_rest, plan.h_dry, j0, j1, i0, i1)
         t = t_new
         steps += 1
