@@ -1,0 +1,98 @@
+"""Parameter space to members: designs over the unit hypercube, mapped through each parameter's inverse CDF.
+
+Every design draws points u in [0, 1]^d (scipy.stats.qmc for Latin hypercube and Sobol, SALib for Saltelli) and
+maps coordinate k through the inverse CDF of parameter k, so that all designs sample the declared distributions
+and Sobol indices refer to them.  ``grid`` is the full factorial of the listed values.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import math
+
+import numpy as np
+from scipy import stats
+from scipy.stats import qmc
+
+from .study import Choice, Fixed, LogUniform, Normal, Study, TruncNormal, Uniform
+
+
+def varied(study: Study) -> list[str]:
+    return [k for k, s in study.parameters.items() if not isinstance(s, (Fixed, float, int))]
+
+
+def fixed(study: Study) -> dict[str, float]:
+    out = {}
+    for k, s in study.parameters.items():
+        if isinstance(s, (float, int)):
+            out[k] = float(s)
+        elif isinstance(s, Fixed):
+            out[k] = s.value
+    return out
+
+
+def _ppf(spec, u: np.ndarray) -> np.ndarray:
+    if isinstance(spec, LogUniform):
+        return np.exp(math.log(spec.low) + u * (math.log(spec.high) - math.log(spec.low)))
+    if isinstance(spec, Uniform):
+        return spec.low + u * (spec.high - spec.low)
+    if isinstance(spec, TruncNormal):
+        a, b = (spec.low - spec.mean) / spec.sd, (spec.high - spec.mean) / spec.sd
+        return stats.truncnorm.ppf(u, a, b, loc=spec.mean, scale=spec.sd)
+    if isinstance(spec, Normal):
+        return stats.norm.ppf(np.clip(u, 1e-12, 1 - 1e-12), loc=spec.mean, scale=spec.sd)
+    if isinstance(spec, Choice):
+        idx = np.minimum((u * len(spec.values)).astype(int), len(spec.values) - 1)
+        return np.asarray(spec.values, float)[idx]
+    raise TypeError(spec)
+
+
+def unit_sample(study: Study, n: int | None = None) -> np.ndarray:
+    """Points in [0, 1]^d of the study's design (n rows, or the design's own count for saltelli)."""
+    names = varied(study)
+    d = len(names)
+    n = study.design.n if n is None else n
+    seed = study.design.seed
+    kind = study.design.kind
+    if d == 0:
+        return np.zeros((n, 0))
+    if kind == "random":
+        return np.random.default_rng(seed).uniform(size=(n, d))
+    if kind == "lhs":
+        return qmc.LatinHypercube(d=d, seed=seed).random(n)
+    if kind == "sobol":
+        return qmc.Sobol(d=d, scramble=True, seed=seed).random(n)
+    if kind == "saltelli":
+        from SALib.sample import sobol as salib_sobol
+        problem = dict(num_vars=d, names=names, bounds=[[0.0, 1.0]] * d)
+        return salib_sobol.sample(problem, n, calc_second_order=False, seed=seed)
+    raise ValueError(f"design.kind {kind!r} has no unit sample")
+
+
+def members(study: Study, limit: int | None = None) -> dict[str, np.ndarray]:
+    """Values of every varied parameter for every member: {name: array(n_members)}."""
+    names = varied(study)
+    if study.design.kind == "grid":
+        lists = [study.parameters[k].values for k in names]
+        rows = np.array(list(itertools.product(*lists)), float).reshape(-1, len(names))
+    else:
+        u = unit_sample(study)
+        rows = np.column_stack([_ppf(study.parameters[k], u[:, i]) for i, k in enumerate(names)]) \
+            if names else np.zeros((u.shape[0], 0))
+    if limit is not None:
+        rows = rows[:limit]
+    if rows.shape[0] == 0:
+        rows = np.zeros((1, 0))
+    return {k: rows[:, i].copy() for i, k in enumerate(names)} | {"_n": rows.shape[0]}
+
+
+def member_hash(study: Study, values: dict[str, float], version: str) -> int:
+    """Content hash of one member: its parameter values, the study's scene, material, numerics and outputs,
+    and the solver version.  A stored member with the same hash is the same computation."""
+    payload = dict(values={k: float(v).hex() for k, v in sorted(values.items())},
+                   scene=study.scene.model_dump(), material=study.material, pore=study.pore_pressure,
+                   numerics=study.numerics.model_dump(), outputs=study.outputs.model_dump(), version=version)
+    digest = hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).digest()
+    return int.from_bytes(digest[:8], "little", signed=True)

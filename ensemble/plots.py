@@ -1,0 +1,75 @@
+"""Pictures of a stored ensemble (matplotlib, PNG, labelled with units)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .stats import exceedance_probability, successful
+
+
+def plot_all(ds: xr.Dataset, out: Path, threshold: float | None = None) -> list[Path]:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out.mkdir(parents=True, exist_ok=True)
+    made = []
+    ok = successful(ds)
+    if ok.sizes["member"] == 0:
+        raise ValueError("the store holds no successful member yet; nothing to plot")
+    names = [c for c in ds.coords if ds[c].dims == ("member",) and c != "member"]
+    if "thickness" in ds:
+        thr = threshold if threshold is not None else float(ds.attrs.get("deposit_threshold_m", 1e-3)) \
+            if isinstance(ds.attrs.get("deposit_threshold_m"), (int, float)) else 1e-3
+        p = exceedance_probability(ds, thr).compute()
+        fig, ax = plt.subplots(figsize=(9, 4), layout="constrained")
+        if "elevation" in ds.coords:
+            ax.contour(ds.x, ds.y, ds.elevation, levels=15, colors="0.6", linewidths=0.5)
+        m = ax.pcolormesh(ds.x, ds.y, np.where(p > 0, p, np.nan), cmap="viridis", vmin=0, vmax=1, shading="auto")
+        fig.colorbar(m, ax=ax, label=f"P[thickness > {thr:g} m] (1)")
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title(f"deposit exceedance probability over {ok.sizes['member']} members (grey: bed contours)")
+        made.append(out / "exceedance.png")
+        fig.savefig(made[-1], dpi=110)
+        plt.close(fig)
+    r = ok["runout"].values
+    r = r[np.isfinite(r)]
+    fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
+    ax.hist(r, bins=max(5, min(40, r.size // 3)), color="tab:blue", edgecolor="k")
+    ax.set_xlabel("runout, distal limit of the deposit (m)")
+    ax.set_ylabel("members")
+    ax.set_title("runout distribution")
+    made.append(out / "runout_histogram.png")
+    fig.savefig(made[-1], dpi=110)
+    plt.close(fig)
+    if names:
+        fig, axes = plt.subplots(1, len(names), figsize=(4 * len(names), 3.6), squeeze=False, layout="constrained")
+        for ax, n in zip(axes[0], names):
+            ax.scatter(ok[n].values, ok["runout"].values, s=12)
+            ax.set_xlabel(f"{n} ({ds[n].attrs.get('units', '')})")
+            ax.set_ylabel("runout (m)")
+            ax.grid(alpha=0.3)
+        made.append(out / "runout_vs_parameters.png")
+        fig.savefig(made[-1], dpi=110)
+        plt.close(fig)
+    if "gauge_depth" in ds:
+        g = ok["gauge_depth"].values
+        tg = ds["gauge_time"].values
+        fig, axes = plt.subplots(g.shape[1], 1, figsize=(8, 2.6 * g.shape[1]), squeeze=False, layout="constrained")
+        for k, ax in enumerate(axes[:, 0]):
+            lo, med, hi = np.nanquantile(g[:, k], [0.05, 0.5, 0.95], axis=0)
+            ax.fill_between(tg, lo, hi, alpha=0.3, label="5-95 % of members")
+            ax.plot(tg, med, label="median")
+            ax.set_ylabel("depth (m)")
+            ax.set_title(f"gauge at x = {float(ds.gauge_x[k]):g} m, y = {float(ds.gauge_y[k]):g} m", fontsize=9)
+            ax.legend(fontsize=8)
+        axes[-1, 0].set_xlabel("time since release (s)")
+        made.append(out / "gauge_envelopes.png")
+        fig.savefig(made[-1], dpi=110)
+        plt.close(fig)
+    return made

@@ -1,0 +1,166 @@
+"""Run a study on dask workers: a local cluster by default, or any running dask.distributed scheduler.
+
+The driver plans the members, writes (or reopens) the store, submits a bounded number of tasks at a time and
+writes each result as it arrives (``as_completed``), so an interrupted run loses nothing that finished and
+running the same command again resumes it.  For a real cluster start a scheduler and workers (or use
+dask-jobqueue's ``SLURMCluster`` / ``PBSCluster`` and pass its ``scheduler_address``) and give ``--scheduler``.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import store
+from .params import member_hash, members, varied
+from .study import Study
+from .task import STATUS_DONE, STATUS_FAILED, build_member_inputs, nominal_values, run_member, solver_version
+
+
+@dataclass
+class RunReport:
+    computed: list
+    done: int
+    failed: int
+    skipped: int
+    wall: float
+    solver_time: float
+    task_time: float
+    workers: int
+
+    @property
+    def overhead_fraction(self) -> float:
+        """Share of the workers' wall time not spent inside the solver (scheduling, serialisation, zarr)."""
+        busy = self.wall * self.workers
+        return 1.0 - self.solver_time / busy if busy > 0 else float("nan")
+
+    @property
+    def members_per_minute(self) -> float:
+        return 60.0 * len(self.computed) / self.wall if self.wall > 0 else float("nan")
+
+
+def run_members(study: Study, batch: list) -> list:
+    """A task of several members (for members much shorter than the ~10 ms scheduling round trip)."""
+    return [run_member(study, i, v, h) for i, v, h in batch]
+
+
+def _warm_up() -> None:
+    """Import the solver and load (or compile) its numba cache in this process."""
+    import numpy as _np
+    from solver import Material, Scene, Terrain, simulate
+    t = Terrain.plane(30.0, nx=8, ny=2, dx=0.1)
+    simulate(Scene(t, _np.full(t.shape, 0.01)), Material(), 0.01, order=1)
+    simulate(Scene(t, _np.full(t.shape, 0.01)), Material(), 0.01, order=2)
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def plan(study: Study, limit: int | None):
+    table = members(study)
+    n = table["_n"]
+    names = varied(study)
+    base = nominal_values(study)
+    version = solver_version()
+    rows = []
+    for i in range(n):
+        v = dict(base)
+        v.update({k: float(table[k][i]) for k in names})
+        rows.append(v)
+    hashes = np.array([member_hash(study, v, version) for v in rows], dtype=np.int64)
+    todo_limit = n if limit is None else min(n, limit)
+    return table, rows, hashes, todo_limit
+
+
+def run_study(study: Study, out, workers: int | None = None, scheduler: str | None = None,
+              limit: int | None = None, retry_failed: bool = False, batch: int = 1, progress: bool = True,
+              fresh: bool = False) -> RunReport:
+    out = Path(out)
+    table, rows, hashes, todo_limit = plan(study, limit)
+    nominal_scene, *_ = build_member_inputs(study, rows[0])
+    if fresh and out.exists():
+        import shutil
+        shutil.rmtree(out)
+    if not out.exists():
+        store.create(out, study, table, hashes, nominal_scene)
+    attrs, status, stored_hash = store.open_status(out)
+    if attrs.get("study_digest") != store.study_digest(study) or status.size != len(rows):
+        raise ValueError(f"--out {out}: this store was written by a different study or design "
+                         f"({attrs.get('study_name')!r}, {status.size} members); give another --out, or --fresh "
+                         f"to replace it")
+    todo, skipped = [], 0
+    for i in range(todo_limit):
+        same = stored_hash[i] == hashes[i]
+        if status[i] == STATUS_DONE and same:
+            skipped += 1
+        elif status[i] == STATUS_FAILED and same and not retry_failed:
+            skipped += 1
+        else:
+            todo.append(i)
+
+    from distributed import Client, LocalCluster, as_completed
+    _warm_up()                       # compile once here; workers load the cache from disk
+    cluster = None
+    if scheduler:
+        client = Client(scheduler, timeout="20s")
+    else:
+        n_workers = workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                               dashboard_address=":0")
+        client = Client(cluster)
+    t0 = time.perf_counter()
+    run_id = f"{time.time():.6f}-{os.getpid()}"
+    computed, n_done, n_failed, solver_time, task_time = [], 0, 0, 0.0, 0.0
+    try:
+        nw = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
+        if progress:
+            print(f"dask dashboard: {client.dashboard_link}  ({nw} workers)", flush=True)
+        client.run(_warm_up)
+        client.run(_ignore_sigint)
+        batches = [[(i, rows[i], int(hashes[i])) for i in todo[k:k + batch]] for k in range(0, len(todo), batch)]
+        study_f = client.scatter(study, broadcast=True) if batches else None
+        it = iter(batches)
+        ac = as_completed()
+        for b in [next(it) for _ in range(min(2 * nw, len(batches)))]:
+            ac.add(client.submit(run_members, study_f, b, pure=False))
+        bar = None
+        if progress:
+            from tqdm import tqdm
+            bar = tqdm(total=len(todo), unit="member", disable=None, smoothing=0.1)
+        for fut in ac:
+            results = fut.result()
+            fut.release()
+            nxt = next(it, None)
+            if nxt is not None:
+                ac.add(client.submit(run_members, study_f, nxt, pure=False))
+            for ds1 in results:
+                i = int(ds1.member.values[0])
+                store.write_member(out, ds1)
+                store.log_run(out, dict(run=run_id, member=i, status=int(ds1["status"].values[0])))
+                computed.append(i)
+                task_time += float(ds1.attrs.get("task_wall_time", 0.0))
+                if int(ds1["status"].values[0]) == STATUS_DONE:
+                    n_done += 1
+                    solver_time += float(ds1["wall_time"].values[0])
+                else:
+                    n_failed += 1
+                    store.record_failure(out, i, ds1.attrs.get("reason", ""))
+                if bar is not None:
+                    bar.set_postfix(done=n_done, failed=n_failed, running=ac.count(), refresh=False)
+                    bar.update(1)
+        if bar is not None:
+            bar.close()
+    finally:
+        wall = time.perf_counter() - t0
+        store.log_run(out, dict(run=run_id, finished=True, n=len(computed), wall=wall, workers=workers,
+                                scheduler=scheduler, version=solver_version()))
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    return RunReport(computed, n_done, n_failed, skipped, wall, solver_time, task_time, nw)

@@ -1,0 +1,130 @@
+"""One zarr store per study: a template written first, then one region per member as it completes.
+
+Layout (dims ``member, y, x`` and, with gauges, ``gauge, gauge_time``): scalars and ``status`` along member,
+float32 maps chunked one member per chunk, every varied parameter a float64 coordinate on member.  A member's
+data is written before its ``status`` flag, so an interrupted run never shows a member as done without its data
+(the worst case is a member redone).  A single writer (the driver) does all writes, so no two writers ever touch
+one chunk.  Failure reasons and a log of what each run computed live beside the arrays in
+``runout_failures.json`` and ``runout_runs.jsonl``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import warnings
+from datetime import datetime, timezone
+from pathlib import Path
+
+import dask.array as da
+import numpy as np
+import xarray as xr
+
+from .task import MAP_ATTRS, SCALARS, STATUS_DONE, gauge_times, parameter_attrs, solver_version
+
+warnings.filterwarnings("ignore", message=".*Consolidated metadata.*")
+
+FAILURES = "runout_failures.json"
+RUNS = "runout_runs.jsonl"
+SCALAR_BLOCK = 256
+
+
+def study_digest(study) -> str:
+    d = study.model_dump(exclude={"source_path", "description"})
+    return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
+    """Write the template: coordinates, fill values and metadata; no member data."""
+    n = table["_n"]
+    t = scene.terrain
+    coords = {"member": ("member", np.arange(n, dtype=np.int32), dict(standard_name="realization",
+                                                                       long_name="ensemble member"))}
+    for k, v in table.items():
+        if k != "_n":
+            coords[k] = ("member", v.astype(np.float64), parameter_attrs(k))
+    data = {}
+    for k, (units, long_name, dt) in SCALARS.items():
+        fill = np.nan if dt.startswith("f") else -1
+        data[k] = ("member", da.full(n, fill, dtype=dt, chunks=-1), dict(units=units, long_name=long_name))
+    data["stop_rule"][2]["flag_values"] = [0, 1, 2, 3, 4]
+    data["stop_rule"][2]["flag_meanings"] = "t_end at_rest kinetic_energy no_mass max_steps"
+    data["status"] = ("member", da.zeros(n, dtype="i1", chunks=-1),
+                      dict(long_name="member status", flag_values=[0, 1, 2], flag_meanings="pending done failed"))
+    data["member_hash"] = ("member", da.from_array(hashes, chunks=-1),
+                           dict(long_name="content hash of parameters, numerics and solver version"))
+    ny, nx = t.shape
+    if study.outputs.maps:
+        coords["x"] = ("x", t.x, dict(units="m", long_name="x coordinate of cell centres (along the bed "
+                                      "for bed-fitted terrain)", axis="X"))
+        coords["y"] = ("y", t.y, dict(units="m", long_name="y coordinate of cell centres", axis="Y"))
+        coords["elevation"] = (("y", "x"), t.z.astype(np.float32), dict(units="m", long_name="bed elevation"))
+    for name in study.outputs.maps:
+        units, long_name = MAP_ATTRS[name]
+        data[name] = (("member", "y", "x"), da.full((n, ny, nx), np.nan, dtype="f4", chunks=-1),
+                      dict(units=units, long_name=long_name))
+    if study.outputs.gauges:
+        tg = gauge_times(study)
+        g = np.asarray(study.outputs.gauges, float)
+        coords["gauge"] = ("gauge", np.arange(len(g), dtype=np.int32))
+        coords["gauge_x"] = ("gauge", g[:, 0], dict(units="m", long_name="gauge x"))
+        coords["gauge_y"] = ("gauge", g[:, 1], dict(units="m", long_name="gauge y"))
+        coords["gauge_time"] = ("gauge_time", tg, dict(units="s", long_name="time since release"))
+        data["gauge_depth"] = (("member", "gauge", "gauge_time"),
+                               da.full((n, len(g), len(tg)), np.nan, dtype="f4", chunks=-1),
+                               dict(units="m", long_name="flow depth at the gauge, normal to the bed"))
+    ds = xr.Dataset(data, coords=coords)
+    src = Path(study.source_path).read_text() if study.source_path and Path(study.source_path).exists() else ""
+    from .params import fixed
+    ds.attrs.update(
+        Conventions="CF-1.11", title=f"runout ensemble: {study.name}", source=f"runout {solver_version()}",
+        study_name=study.name, study_description=study.description, study_file=src,
+        study_digest=study_digest(study), created=datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        design=study.design.kind, design_n=study.design.n, seed=study.design.seed,
+        numerics=json.dumps(study.numerics.model_dump()), fixed_parameters=json.dumps(fixed(study)),
+        deposit_threshold_m=study.outputs.threshold or "1e-3 of the deepest release",
+        scene=json.dumps(study.scene.model_dump()))
+    enc = {v: {"chunks": (1,) + ds[v].shape[1:]} for v in ds.data_vars if ds[v].ndim > 1}
+    # scalars in blocks of SCALAR_BLOCK members: a per-member write rewrites one small block (the driver is the
+    # only writer, so sharing a block is safe), and reading status for 1e5 members touches 400 chunks, not 1e5
+    enc.update({v: {"chunks": (min(n, SCALAR_BLOCK),)} for v in ds.data_vars if ds[v].ndim == 1})
+    ds.to_zarr(path, mode="w-", compute=False, zarr_format=3, consolidated=True, encoding=enc)
+
+
+def open_status(path: Path):
+    ds = xr.open_zarr(path, consolidated=True)
+    return ds.attrs, ds["status"].values.copy(), ds["member_hash"].values.copy()
+
+
+def write_member(path: Path, ds1: xr.Dataset) -> None:
+    """Data first, then the status flag, into the member's own region."""
+    i = int(ds1.member.values[0])
+    region = {"member": slice(i, i + 1)}
+    body = ds1.drop_vars("status").drop_vars(["member"])
+    body.attrs = {}
+    body.to_zarr(path, region=region)
+    xr.Dataset({"status": ("member", ds1["status"].values)}).to_zarr(path, region=region)
+
+
+def record_failure(path: Path, index: int, reason: str) -> None:
+    f = Path(path) / FAILURES
+    d = json.loads(f.read_text()) if f.exists() else {}
+    d[str(index)] = reason
+    tmp = f.with_suffix(".tmp")
+    tmp.write_text(json.dumps(d, indent=1))
+    tmp.replace(f)
+
+
+def failures(path: Path) -> dict[int, str]:
+    f = Path(path) / FAILURES
+    return {int(k): v for k, v in json.loads(f.read_text()).items()} if f.exists() else {}
+
+
+def log_run(path: Path, entry: dict) -> None:
+    with open(Path(path) / RUNS, "a") as fh:
+        fh.write(json.dumps(entry) + "\n")
+
+
+def runs(path: Path) -> list[dict]:
+    f = Path(path) / RUNS
+    return [json.loads(line) for line in f.read_text().splitlines()] if f.exists() else []
