@@ -48,9 +48,10 @@ def _run(args) -> int:
     rep = run_study(study, Path(args.out), workers=args.workers, scheduler=args.scheduler, limit=args.members,
                     retry_failed=args.retry_failed, batch=args.batch, fresh=args.fresh)
     print(f"{study.name}: computed {len(rep.computed)} members ({rep.done} done, {rep.failed} failed), "
-          f"skipped {rep.skipped} already stored; {rep.wall:.1f} s wall on {rep.workers} workers, "
+          f"skipped {rep.skipped} already stored; {rep.wall:.1f} s wall on {rep.workers} workers "
+          f"(+{rep.setup:.1f} s to prepare them), "
           f"{rep.members_per_minute:.1f} members/min, {100 * rep.overhead_fraction:.1f} % of worker time "
-          f"outside the solver")
+          f"outside the solver ({100 * rep.idle_fraction:.1f} % outside any task: scheduling, writes, idle tail)")
     print(f"results: {args.out}  (runout open {args.out}; xarray.open_zarr({str(args.out)!r}))")
     return 0
 

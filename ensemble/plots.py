@@ -39,6 +39,30 @@ def plot_all(ds: xr.Dataset, out: Path, threshold: float | None = None) -> list[
         plt.close(fig)
     r = ok["runout"].values
     r = r[np.isfinite(r)]
+    if r.size == 0:
+        print("no member left a deposit on the grid: no runout histogram or scatter")
+    else:
+        made += _runout_plots(plt, ds, ok, r, names, out)
+    if "gauge_depth" in ds:
+        g = ok["gauge_depth"].values
+        tg = ds["gauge_time"].values
+        fig, axes = plt.subplots(g.shape[1], 1, figsize=(8, 2.6 * g.shape[1]), squeeze=False, layout="constrained")
+        for k, ax in enumerate(axes[:, 0]):
+            lo, med, hi = np.nanquantile(g[:, k], [0.05, 0.5, 0.95], axis=0)
+            ax.fill_between(tg, lo, hi, alpha=0.3, label="5-95 % of members")
+            ax.plot(tg, med, label="median")
+            ax.set_ylabel("depth (m)")
+            ax.set_title(f"gauge at x = {float(ds.gauge_x[k]):g} m, y = {float(ds.gauge_y[k]):g} m", fontsize=9)
+            ax.legend(fontsize=8)
+        axes[-1, 0].set_xlabel("time since release (s)")
+        made.append(out / "gauge_envelopes.png")
+        fig.savefig(made[-1], dpi=110)
+        plt.close(fig)
+    return made
+
+
+def _runout_plots(plt, ds, ok, r, names, out):
+    made = []
     fig, ax = plt.subplots(figsize=(6, 4), layout="constrained")
     ax.hist(r, bins=max(5, min(40, r.size // 3)), color="tab:blue", edgecolor="k")
     ax.set_xlabel("runout, distal limit of the deposit (m)")
@@ -55,21 +79,6 @@ def plot_all(ds: xr.Dataset, out: Path, threshold: float | None = None) -> list[
             ax.set_ylabel("runout (m)")
             ax.grid(alpha=0.3)
         made.append(out / "runout_vs_parameters.png")
-        fig.savefig(made[-1], dpi=110)
-        plt.close(fig)
-    if "gauge_depth" in ds:
-        g = ok["gauge_depth"].values
-        tg = ds["gauge_time"].values
-        fig, axes = plt.subplots(g.shape[1], 1, figsize=(8, 2.6 * g.shape[1]), squeeze=False, layout="constrained")
-        for k, ax in enumerate(axes[:, 0]):
-            lo, med, hi = np.nanquantile(g[:, k], [0.05, 0.5, 0.95], axis=0)
-            ax.fill_between(tg, lo, hi, alpha=0.3, label="5-95 % of members")
-            ax.plot(tg, med, label="median")
-            ax.set_ylabel("depth (m)")
-            ax.set_title(f"gauge at x = {float(ds.gauge_x[k]):g} m, y = {float(ds.gauge_y[k]):g} m", fontsize=9)
-            ax.legend(fontsize=8)
-        axes[-1, 0].set_xlabel("time since release (s)")
-        made.append(out / "gauge_envelopes.png")
         fig.savefig(made[-1], dpi=110)
         plt.close(fig)
     return made

@@ -32,6 +32,7 @@ class RunReport:
     solver_time: float
     task_time: float
     workers: int
+    setup: float = 0.0      # s: cluster start-up excluded, workers loading the numba cache and the study
 
     @property
     def overhead_fraction(self) -> float:
@@ -40,12 +41,26 @@ class RunReport:
         return 1.0 - self.solver_time / busy if busy > 0 else float("nan")
 
     @property
+    def idle_fraction(self) -> float:
+        """Share of the workers' wall time spent outside any task: scheduling, the driver's writes, and
+        workers idle at the end while the last members finish."""
+        busy = self.wall * self.workers
+        return 1.0 - self.task_time / busy if busy > 0 else float("nan")
+
+    @property
     def members_per_minute(self) -> float:
         return 60.0 * len(self.computed) / self.wall if self.wall > 0 else float("nan")
 
 
-def run_members(study: Study, batch: list) -> list:
-    """A task of several members (for members much shorter than the ~10 ms scheduling round trip)."""
+def run_members(study: Study, batch: list, threads: int = 1) -> list:
+    """A task of several members (for members much shorter than the ~10 ms scheduling round trip).
+
+    Each member runs on ``threads`` numba threads (1 by default: ensemble parallelism, one simulation per
+    worker, beats threading one run, and a worker per core with 2 threads each would oversubscribe the cores).
+    numba's thread count is per calling thread, so it is set here, in the thread that runs the task.
+    """
+    import numba
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     return [run_member(study, i, v, h) for i, v, h in batch]
 
 
@@ -114,7 +129,8 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                                dashboard_address=":0")
         client = Client(cluster)
-    t0 = time.perf_counter()
+    writer = store.Writer(out)
+    t_setup = time.perf_counter()
     run_id = f"{time.time():.6f}-{os.getpid()}"
     computed, n_done, n_failed, solver_time, task_time = [], 0, 0, 0.0, 0.0
     try:
@@ -125,6 +141,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         client.run(_ignore_sigint)
         batches = [[(i, rows[i], int(hashes[i])) for i in todo[k:k + batch]] for k in range(0, len(todo), batch)]
         study_f = client.scatter(study, broadcast=True) if batches else None
+        t0 = time.perf_counter()        # steady state: from the first submission to the last write
         it = iter(batches)
         ac = as_completed()
         for b in [next(it) for _ in range(min(2 * nw, len(batches)))]:
@@ -141,7 +158,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
                 ac.add(client.submit(run_members, study_f, nxt, pure=False))
             for ds1 in results:
                 i = int(ds1.member.values[0])
-                store.write_member(out, ds1)
+                writer.write(ds1)
                 store.log_run(out, dict(run=run_id, member=i, status=int(ds1["status"].values[0])))
                 computed.append(i)
                 task_time += float(ds1.attrs.get("task_wall_time", 0.0))
@@ -157,10 +174,13 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         if bar is not None:
             bar.close()
     finally:
-        wall = time.perf_counter() - t0
-        store.log_run(out, dict(run=run_id, finished=True, n=len(computed), wall=wall, workers=workers,
+        t_end = time.perf_counter()
+        t0 = locals().get("t0", t_end)
+        wall = t_end - t0
+        setup = t0 - t_setup
+        store.log_run(out, dict(run=run_id, finished=True, n=len(computed), wall=wall, setup=setup, workers=workers,
                                 scheduler=scheduler, version=solver_version()))
         client.close()
         if cluster is not None:
             cluster.close()
-    return RunReport(computed, n_done, n_failed, skipped, wall, solver_time, task_time, nw)
+    return RunReport(computed, n_done, n_failed, skipped, wall, solver_time, task_time, nw, setup)

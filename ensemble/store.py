@@ -96,14 +96,27 @@ def open_status(path: Path):
     return ds.attrs, ds["status"].values.copy(), ds["member_hash"].values.copy()
 
 
-def write_member(path: Path, ds1: xr.Dataset) -> None:
-    """Data first, then the status flag, into the member's own region."""
-    i = int(ds1.member.values[0])
-    region = {"member": slice(i, i + 1)}
-    body = ds1.drop_vars("status").drop_vars(["member"])
-    body.attrs = {}
-    body.to_zarr(path, region=region)
-    xr.Dataset({"status": ("member", ds1["status"].values)}).to_zarr(path, region=region)
+class Writer:
+    """The driver's single writer: the zarr group is opened once, and each member is written into its own
+    region with the data first and the status flag last.  (An xarray region write per member reopens the store
+    and rereads its metadata: about 50 ms per member here, against about 30 ms for these direct writes.)"""
+
+    def __init__(self, path: Path):
+        import zarr
+        self.group = zarr.open_group(str(path), mode="r+")
+        self._arrays = {}
+
+    def _array(self, name):
+        if name not in self._arrays:
+            self._arrays[name] = self.group[name]
+        return self._arrays[name]
+
+    def write(self, ds1: xr.Dataset) -> None:
+        i = int(ds1.member.values[0])
+        for name in ds1.data_vars:
+            if name != "status":
+                self._array(name)[i] = ds1[name].values[0]
+        self._array("status")[i] = ds1["status"].values[0]
 
 
 def record_failure(path: Path, index: int, reason: str) -> None:

@@ -92,7 +92,7 @@ USGS_WEDGE = ((-4.7, 0.0), (-4.18, 0.83), (-0.98, 1.63), (0.0, 0.0))
 
 def usgs_scene(dx: float, confined_to: float | None) -> Scene:
     arc = 10.0 * math.radians(31.0 - 2.5)
-    x0, x1, half = -4.75, 150.0, 10.0
+    x0, x1, half = -4.75, 200.0, 10.0
     t = Terrain.profile((31.0, 2.5), breaks=(78.0 + 0.5 * arc,), radii=(10.0,), nx=_cells(x1 - x0, dx),
                         ny=_cells(2 * half, dx), dx=dx, x_min=x0)
     xs, hs = zip(*USGS_WEDGE)

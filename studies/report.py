@@ -88,7 +88,7 @@ def analyze(folder: Path) -> dict:
     x, y, walls = d["x"], d["y"], d["walls"]
     dx = float(meta["dx"])
     times, snaps = d["snapshot_times"], d["snapshots"]
-    sel = [int(np.argmin(np.abs(times - tm))) for tm in exp.map_times if tm <= float(meta["time"]) + 1e-9]
+    sel = [int(np.argmin(np.abs(times - tm))) for tm in exp.map_times if tm < float(meta["time"]) - 1e-9]
     # restrict maps to where anything ever went
     ever = d["max_depth"] > exp.threshold * 0.5
     cols = np.flatnonzero(ever.any(axis=0))
