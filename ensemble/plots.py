@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -48,7 +49,9 @@ def plot_all(ds: xr.Dataset, out: Path, threshold: float | None = None) -> list[
         tg = ds["gauge_time"].values
         fig, axes = plt.subplots(g.shape[1], 1, figsize=(8, 2.6 * g.shape[1]), squeeze=False, layout="constrained")
         for k, ax in enumerate(axes[:, 0]):
-            lo, med, hi = np.nanquantile(g[:, k], [0.05, 0.5, 0.95], axis=0)
+            with warnings.catch_warnings():          # times after every member stopped recording are all-NaN
+                warnings.simplefilter("ignore", RuntimeWarning)
+                lo, med, hi = np.nanquantile(g[:, k], [0.05, 0.5, 0.95], axis=0)
             ax.fill_between(tg, lo, hi, alpha=0.3, label="5-95 % of members")
             ax.plot(tg, med, label="median")
             ax.set_ylabel("depth (m)")
