@@ -8,6 +8,7 @@ dask-jobqueue's ``SLURMCluster`` / ``PBSCluster`` and pass its ``scheduler_addre
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 import time
@@ -126,8 +127,10 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         client = Client(scheduler, timeout="20s")
     else:
         n_workers = workers or os.cpu_count() or 1
+        # the cluster's own log lines are silenced: member failures are recorded per member, a dead worker
+        # surfaces here as an error, and what is left is noise such as heartbeats racing the shutdown
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0")
+                               dashboard_address=":0", silence_logs=logging.CRITICAL)
         client = Client(cluster)
     writer = store.Writer(out)
     t_setup = time.perf_counter()

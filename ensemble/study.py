@@ -43,6 +43,8 @@ PARAMETERS = {
     "rho": ("kg m-3", 1.0, 1e5, "mixture bulk density"),
     "rho_f": ("kg m-3", 0.0, 1e5, "pore-fluid density"),
     "viscosity": ("Pa s", 0.0, 1e6, "pore-fluid viscosity"),
+    "fluid_fraction": ("1", 0.0, 0.999, "pore-fluid volume fraction"),
+    "k_strain": ("1", 0.0, 1e6, "mobilisation strain of the lateral stress coefficient (0: instantaneous)"),
     "dx": ("m", 1e-5, 1e4, "cell size"),
     "order": ("1", 1, 2, "order of the scheme (1 or 2)"),
     "cfl": ("1", 1e-6, 1.0, "Courant number"),

@@ -71,9 +71,9 @@ def build_member_inputs(study: Study, values: dict[str, float], scene: bool = Tr
     exp = EXPERIMENTS.get(study.scene.experiment) if study.scene.experiment else None
     base = exp.material if exp is not None else Material()
     mat_kw = {f: getattr(base, f) for f in ("phi_bed", "phi_int", "lambda0", "rho", "rho_f", "viscosity",
-                                            "fluid_fraction", "earth_pressure")}
+                                            "fluid_fraction", "earth_pressure", "k_strain")}
     mat_kw.update(study.material)
-    for k in ("phi_bed", "phi_int", "lambda0", "rho", "rho_f", "viscosity"):
+    for k in ("phi_bed", "phi_int", "lambda0", "rho", "rho_f", "viscosity", "fluid_fraction", "k_strain"):
         if k in values:
             mat_kw[k] = values[k]
     material = Material(**mat_kw)

@@ -34,6 +34,8 @@ class Material:
     ``earth_pressure`` chooses the lateral stress coefficient k: ``"switching"`` (the model: active where the flow
     extends, passive where it compresses, 1 where the divergence vanishes or the cell is at rest), or one fixed
     value everywhere (``"active"``, ``"passive"``, ``"isotropic"`` = 1), used by verification runs.
+    ``k_strain > 0`` makes a switching k follow its target over that much volumetric strain instead of at once
+    (see :func:`solver.sweep.cell_coefficients`).
     """
 
     phi_bed: float = _param(29.0, "degree", 0.0, 89.0, "basal friction angle")
@@ -44,6 +46,8 @@ class Material:
     viscosity: float = _param(0.0, "Pa s", 0.0, 1e6, "pore-fluid viscosity mu (0 switches the viscous term off)")
     fluid_fraction: float = _param(0.0, "1", 0.0, 1.0, "pore-fluid volume fraction v_f", hi_open=True)
     earth_pressure: str = "switching"
+    k_strain: float = _param(0.0, "1", 0.0, 1e6, "mobilisation strain of the lateral stress coefficient (0: the "
+                             "paper's instantaneous switch of k by the sign of div v)")
 
     def __post_init__(self):
         for f in fields(self):

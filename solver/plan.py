@@ -59,6 +59,8 @@ class Plan:
     transverse: bool
     tracer: bool
     margin: int
+    k_strain: float = 0.0
+    dt_prev: float = 0.0
 
 
 def make_plan(scene: Scene, material: Material, order: int, h_dry: float | None) -> Plan:
@@ -91,7 +93,7 @@ def make_plan(scene: Scene, material: Material, order: int, h_dry: float | None)
         tanphi=math.tan(math.radians(material.phi_bed)), sin_phi_int=math.sin(math.radians(material.phi_int)),
         visc=material.viscous_coefficient, h_dry=float(h_dry), h_tol=1e-12 * max(hmax, 1e-300),
         do_y=ny > 1, curvature=t.curved, transverse=ny > 1, tracer=False,
-        margin=2 + (order == 2),
+        margin=2 + (order == 2), k_strain=material.k_strain,
     )
 
 

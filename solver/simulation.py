@@ -204,6 +204,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         st = plan.stats[j0:j1]
         clipped += float(st[:, ST_CLIPPED].sum())
         copy_box(plan.qn, plan.q, j0, j1, i0, i1)
+        plan.dt_prev = dt
         t_new = t + dt
         for target in (t_next_save, t_end):   # land exactly on the times asked for
             if math.isfinite(target) and abs(t_new - target) <= 1e-12 * max(1.0, target):
@@ -270,11 +271,12 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     )
 
 
-def _fluxes(plan: Plan, q: np.ndarray, box, order: int, reuse_held: bool = False) -> float:
+def _fluxes(plan: Plan, q: np.ndarray, box, order: int, reuse_held: bool = False, relax_k: bool = True) -> float:
     """Coefficients and fluxes of state ``q`` over ``box``; returns ``max(|S| L/A)_x + max(|S| L/A)_y``."""
     j0, j1, i0, i1 = box
     p = plan
-    cell_coefficients(q, p.aux, p.wall, p.lam, p.k_act, p.k_pass, p.mode, p.h_dry, j0, j1, i0, i1, p.kap, p.kg, p.vel, p.P)
+    cell_coefficients(q, p.aux, p.wall, p.lam, p.k_act, p.k_pass, p.mode, p.h_dry, j0, j1, i0, i1, p.kap, p.kg,
+                      p.vel, p.P, p.fx, p.fy, p.k_strain, p.dt_prev if relax_k and not reuse_held else 0.0)
     second = order == 2
     x_fluxes(q, p.vel, p.P, p.kg, p.lam, p.aux, p.fx, p.wall, p.tanphi, p.h_dry, p.open_x[0], p.open_x[1], second, reuse_held,
              j0, j1, i0, i1, p.held_x, p.F, p.rowmax_x)
@@ -315,8 +317,8 @@ def _update(plan: Plan, q0, qs, qn, a, dt, box, sources: bool):
 def _advance(plan: Plan, box, order: int, dt: float, rate_known: bool):
     """One step of length dt from plan.q into plan.qn; returns (outflow volume, positivity ok, stages)."""
     q = plan.q
-    if not rate_known:
-        _fluxes(plan, q, box, order)
+    if not rate_known:                 # a retry with a smaller dt: k has already moved this step
+        _fluxes(plan, q, box, order, relax_k=False)
     if order == 1:
         out = dt * _edge_outflow(plan, box)
         return out, _update(plan, q, q, plan.qn, 0.0, dt, box, True), 1

@@ -56,7 +56,8 @@ def _minmod(a, b):
 
 
 @njit(parallel=True, **_JIT)
-def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg, vel, P):
+def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg, vel, P,
+                      fx, fy, strain_k, dt_prev):
     """k_ap, ``kg = ((1 - lambda) k_ap + lambda) g_z`` and the velocity ``vel = (u, v)`` of every cell of the box
     (zero below the dry threshold), and the packed primitives ``P`` for the vector pass of the sweeps.
 
@@ -66,6 +67,12 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
     and the exponentially small tails of first-order waves flip k between its active and passive values (a
     factor of 4-7 in the pressure), and each flip launches a real pressure wave: a uniform layer ahead of a
     rarefaction was seen to break into oscillations far outside the physical domain of dependence.
+
+    With a mobilisation strain ``strain_k > 0`` (an option beyond the paper), k does not jump to its target but
+    relaxes towards it as the material deforms: ``k <- k_t + (k - k_t) exp(-|div v| dt / strain_k)``, with
+    ``dt = dt_prev`` the last step (0 in a second Runge-Kutta stage, which keeps the step's k).  Passive resistance
+    in a granular mass is mobilised over a finite strain, not instantly; this also removes the chatter of the
+    instantaneous switch.  A cell at rest still has k = 1.
     """
     ny, nx = q.shape[1], q.shape[2]
     # velocities first (one division per cell), so that the divergence below divides nothing
@@ -114,6 +121,10 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
                 div = (ue - uw) + (vn - vs)
                 tol = P[j, PBAND, i]
                 k = k_act if div > tol else (k_pass if div < -tol else 1.0)
+                if strain_k > 0.0:
+                    rate = abs((ue - uw) / (fx[DIST, j, i] + fx[DIST, j, i + 1])
+                               + (vn - vs) / (fy[DIST, j, i] + fy[DIST, j + 1, i]))
+                    k = k + (kap[j, i] - k) * math.exp(-rate * dt_prev / strain_k)
             kap[j, i] = k
             lm = lam[j, i]
             kgc = ((1.0 - lm) * k + lm) * aux[GZ, j, i]

@@ -21,10 +21,15 @@ from solver.deposit import deposit_summary, front_position
 from .experiments import EXPERIMENTS, Experiment
 
 
-def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, drained_snouts: bool = False) -> Path:
+def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, drained_snouts: bool = False,
+        k_strain: float = 0.0) -> Path:
     """Simulate the nominal experiment and store the result arrays in ``out/result.npz``."""
     out.mkdir(parents=True, exist_ok=True)
     scene = exp.scene(dx)
+    material = exp.material
+    if k_strain:
+        from dataclasses import replace as _replace
+        material = _replace(material, k_strain=k_strain)
     pp = exp.pore_pressure
     if pp is not None and drained_snouts:
         from dataclasses import replace
@@ -33,14 +38,14 @@ def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, dra
     step = exp.map_times[0] / 4
     save = np.round(np.arange(step, exp.t_end + 1e-9, step), 9)
     t0 = time.perf_counter()
-    r = simulate(scene, exp.material, exp.t_end, order=order, pore_pressure=pp, save_times=save,
+    r = simulate(scene, material, exp.t_end, order=order, pore_pressure=pp, save_times=save,
                  gauges=[(g, 0.0) for g in exp.gauges])
     wall = time.perf_counter() - t0
     summary = deposit_summary(r, t, exp.threshold, origin_x=exp.release_x)
     meta = dict(name=exp.name, description=exp.description, citation=exp.citation, dx=t.dx, order=order,
                 version=__version__, wall_time_s=wall, solver_wall_time_s=r.wall_time, steps=r.steps,
                 cell_updates=r.cell_updates, stop_reason=r.stop_reason, stop_rule=r.stop_rule, time=r.time,
-                drained_snouts=drained_snouts, summary=summary, settings=r.settings)
+                drained_snouts=drained_snouts, k_strain=k_strain, summary=summary, settings=r.settings)
     np.savez_compressed(
         out / "result.npz", x=t.x, y=t.y, z=t.z, depth=r.depth, u=r.u, v=r.v, max_depth=r.max_depth,
         max_speed=r.max_speed, arrival_time=r.arrival_time, walls=scene.walls, depth0=scene.depth,
@@ -183,11 +188,13 @@ def main(name: str, argv=None) -> None:
     ap.add_argument("--dx", type=float, default=None, help="cell size (m); default the paper's")
     ap.add_argument("--order", type=int, default=1)
     ap.add_argument("--drained-snouts", action="store_true", help="coarse snouts relax towards lambda = 0")
+    ap.add_argument("--k-strain", type=float, default=0.0,
+                    help="mobilisation strain of k (0: the paper's instantaneous switch)")
     ap.add_argument("--analyze-only", action="store_true", help="remake figures and report from stored results")
     a = ap.parse_args(argv)
     try:
         if not a.analyze_only:
-            run(EXPERIMENTS[name], a.out, a.dx, a.order, a.drained_snouts)
+            run(EXPERIMENTS[name], a.out, a.dx, a.order, a.drained_snouts, a.k_strain)
         rep = analyze(a.out)
     except (ValueError, FileNotFoundError) as exc:
         raise SystemExit(f"error: {exc}") from None
