@@ -63,16 +63,18 @@ class Choice(_Strict):
     values: list[float] = Field(min_length=1)
 
 
+def _check_order(spec):
+    if not spec.low < spec.high:
+        raise ValueError(f"low must be < high, got low = {spec.low}, high = {spec.high}")
+    return spec
+
+
 class Uniform(_Strict):
     dist: Literal["uniform"]
     low: float
     high: float
 
-    @model_validator(mode="after")
-    def _order(self):
-        if not self.low < self.high:
-            raise ValueError(f"low must be < high, got low = {self.low}, high = {self.high}")
-        return self
+    _order = model_validator(mode="after")(_check_order)
 
 
 class LogUniform(Uniform):
@@ -98,11 +100,7 @@ class TruncNormal(_Strict):
     low: float
     high: float
 
-    @model_validator(mode="after")
-    def _order(self):
-        if not self.low < self.high:
-            raise ValueError(f"low must be < high, got low = {self.low}, high = {self.high}")
-        return self
+    _order = model_validator(mode="after")(_check_order)
 
 
 Distribution = Annotated[Union[Uniform, LogUniform, Normal, TruncNormal], Field(discriminator="dist")]

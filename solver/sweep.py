@@ -176,6 +176,50 @@ def _fast_row(P, jL, jR, lo, kr, m, n_un, n_ut, length, h_dry, Fout, f0):
         Fout[r, f0:f0 + m] = Y[r, :]
 
 
+@njit(inline="always", **_JIT)
+def _face_scalar(inL, hL, unL, utL, lamL, kgL, gnL, muL, hLL, uLL, vLL,
+                 inR, hR, unR, utR, lamR, kgR, gnR, muR, hRR, uRR, vRR,
+                 dist, open_lo, open_hi, second, reuse_held, was_held, h_dry):
+    """Flux through one face, pointwise, in the face's normal (n) / tangential (t) frame.
+
+    Each side is a fluid cell (``inL``, ``inR``) or a wall / the domain edge.  Between two fluid cells: the static
+    Coulomb hold (decided from the state at the start of the step unless ``reuse_held``), else HLLC on the cell
+    states (first order) or on minmod-limited MUSCL face states (second order; ``hLL``.. and ``hRR``.. are the
+    outer neighbours, equal to the cells themselves next to a wall or edge).  Next to a wall: the mirror state;
+    at an open edge where the flow leaves: a copy of the cell (outflow only, nothing ever comes in).
+    ``mu`` holds ``(1 - lambda) tan(phi_bed) g_z`` and ``gn`` the gravity along the face normal.
+    Returns ``(F_h, F_n, F_t, F_lambda, F_jump, s_max, held)``.
+    """
+    if inL and inR:
+        if reuse_held:
+            hold = was_held
+        else:
+            hold = (unL == 0.0 and utL == 0.0 and unR == 0.0 and utR == 0.0 and (hL > 0.0 or hR > 0.0)
+                    and face_is_held(hL, kgL, gnL, muL, hR, kgR, gnR, muR, dist))
+        if hold:
+            PL = 0.5 * kgL * hL * hL
+            PR = 0.5 * kgR * hR * hR
+            return 0.0, PL, 0.0, 0.0, PR - PL, math.sqrt(max(kgL * hL, kgR * hR)), True
+        if second:
+            dh = hR - hL
+            du = unR - unL
+            dv = utR - utL
+            fh, fn, ft, fl, s = hllc(hL + 0.5 * _minmod(hL - hLL, dh), unL + 0.5 * _minmod(unL - uLL, du),
+                                     utL + 0.5 * _minmod(utL - vLL, dv), lamL, kgL,
+                                     hR - 0.5 * _minmod(dh, hRR - hR), unR - 0.5 * _minmod(du, uRR - unR),
+                                     utR - 0.5 * _minmod(dv, vRR - utR), lamR, kgR, h_dry)
+            return fh, fn, ft, fl, 0.0, s, False
+        fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
+        return fh, fn, ft, fl, 0.0, s, False
+    if inL:
+        ug = unL if open_hi and unL > 0.0 else -unL
+        fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hL, ug, utL, lamL, kgL, h_dry)
+        return fh, fn, ft, fl, 0.0, s, False
+    ug = unR if open_lo and unR < 0.0 else -unR
+    fh, fn, ft, fl, s = hllc(hR, ug, utR, lamR, kgR, hR, unR, utR, lamR, kgR, h_dry)
+    return fh, fn, ft, fl, 0.0, s, False
+
+
 @njit(parallel=True, **_JIT)
 def x_fluxes(q, vel, P, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, second, reuse_held, j0, j1, i0, i1,
              held, F, rowmax):
@@ -202,73 +246,31 @@ def x_fluxes(q, vel, P, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi,
                 for k in range(NF):
                     F[j, k, f] = 0.0
                 continue
+            hL = unL = utL = lamL = kgL = gnL = muL = 0.0
+            hR = unR = utR = lamR = kgR = gnR = muR = 0.0
             w = 0.0
-            hL = unL = utL = hR = unR = utR = 0.0
             if inL:
                 hL, unL, utL = q[H, j, iL], vel[0, j, iL], vel[1, j, iL]
+                lamL, kgL, gnL = lam[j, iL], kg[j, iL], aux[GX, j, iL]
+                muL = (1.0 - lamL) * tanphi * aux[GZ, j, iL]
                 w = aux[INVA, j, iL]
             if inR:
                 hR, unR, utR = q[H, j, iR], vel[0, j, iR], vel[1, j, iR]
+                lamR, kgR, gnR = lam[j, iR], kg[j, iR], aux[GX, j, iR]
+                muR = (1.0 - lamR) * tanphi * aux[GZ, j, iR]
                 w = max(w, aux[INVA, j, iR])
             w *= fx[LEN, j, f]
-            if inL and inR:
-                if reuse_held:
-                    hold = held[j, f] != 0
-                else:
-                    hold = (q[HU, j, iL] == 0.0 and q[HV, j, iL] == 0.0 and q[HU, j, iR] == 0.0
-                            and q[HV, j, iR] == 0.0 and (hL > 0.0 or hR > 0.0)
-                            and face_is_held(hL, kg[j, iL], aux[GX, j, iL], (1.0 - lam[j, iL]) * tanphi * aux[GZ, j, iL],
-                                             hR, kg[j, iR], aux[GX, j, iR], (1.0 - lam[j, iR]) * tanphi * aux[GZ, j, iR],
-                                             fx[DIST, j, f]))
-                    held[j, f] = hold
-                if hold:
-                    PL = 0.5 * kg[j, iL] * hL * hL
-                    PR = 0.5 * kg[j, iR] * hR * hR
-                    fh, fn, ft, fl, fj = 0.0, PL, 0.0, 0.0, PR - PL
-                    s = math.sqrt(max(kg[j, iL] * hL, kg[j, iR] * hR))
-                elif second:
-                    # MUSCL: minmod-limited slopes of h, v_n, v_t; a wall or edge neighbour gives zero slope
-                    hLL = hL
-                    uLL = unL
-                    vLL = utL
-                    if iL >= 1 and wall[j, iL - 1] == 0:
-                        hLL, uLL, vLL = q[H, j, iL - 1], vel[0, j, iL - 1], vel[1, j, iL - 1]
-                    hRR = hR
-                    uRR = unR
-                    vRR = utR
-                    if iR + 1 < nx and wall[j, iR + 1] == 0:
-                        hRR, uRR, vRR = q[H, j, iR + 1], vel[0, j, iR + 1], vel[1, j, iR + 1]
-                    dh = hR - hL
-                    du = unR - unL
-                    dv = utR - utL
-                    hLf = hL + 0.5 * _minmod(hL - hLL, dh)
-                    uLf = unL + 0.5 * _minmod(unL - uLL, du)
-                    vLf = utL + 0.5 * _minmod(utL - vLL, dv)
-                    hRf = hR - 0.5 * _minmod(dh, hRR - hR)
-                    uRf = unR - 0.5 * _minmod(du, uRR - unR)
-                    vRf = utR - 0.5 * _minmod(dv, vRR - utR)
-                    fh, fn, ft, fl, s = hllc(hLf, uLf, vLf, lam[j, iL], kg[j, iL],
-                                             hRf, uRf, vRf, lam[j, iR], kg[j, iR], h_dry)
-                    fj = 0.0
-                else:
-                    fh, fn, ft, fl, s = hllc(hL, unL, utL, lam[j, iL], kg[j, iL],
-                                             hR, unR, utR, lam[j, iR], kg[j, iR], h_dry)
-                    fj = 0.0
-            elif inL:
-                # right side is a wall or the domain edge: mirror state, or a copy if open and flowing out
-                ug = -unL
-                if f == nx and open_hi and unL > 0.0:
-                    ug = unL
-                fh, fn, ft, fl, s = hllc(hL, unL, utL, lam[j, iL], kg[j, iL],
-                                         hL, ug, utL, lam[j, iL], kg[j, iL], h_dry)
-                fj = 0.0
-            else:
-                ug = -unR
-                if f == 0 and open_lo and unR < 0.0:
-                    ug = unR
-                fh, fn, ft, fl, s = hllc(hR, ug, utR, lam[j, iR], kg[j, iR],
-                                         hR, unR, utR, lam[j, iR], kg[j, iR], h_dry)
-                fj = 0.0
+            hLL, uLL, vLL, hRR, uRR, vRR = hL, unL, utL, hR, unR, utR
+            if second and iL >= 1 and wall[j, iL - 1] == 0:
+                hLL, uLL, vLL = q[H, j, iL - 1], vel[0, j, iL - 1], vel[1, j, iL - 1]
+            if second and iR + 1 < nx and wall[j, iR + 1] == 0:
+                hRR, uRR, vRR = q[H, j, iR + 1], vel[0, j, iR + 1], vel[1, j, iR + 1]
+            fh, fn, ft, fl, fj, s, hold = _face_scalar(
+                inL, hL, unL, utL, lamL, kgL, gnL, muL, hLL, uLL, vLL,
+                inR, hR, unR, utR, lamR, kgR, gnR, muR, hRR, uRR, vRR,
+                fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, second, reuse_held, held[j, f] != 0,
+                h_dry)
+            held[j, f] = hold
             F[j, FH, f] = fh
             F[j, FN, f] = fn
             F[j, FT, f] = ft
@@ -305,71 +307,31 @@ def y_fluxes(q, vel, P, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi,
                 for k in range(NF):
                     G[f, k, i] = 0.0
                 continue
+            hL = unL = utL = lamL = kgL = gnL = muL = 0.0
+            hR = unR = utR = lamR = kgR = gnR = muR = 0.0
             w = 0.0
-            hL = unL = utL = hR = unR = utR = 0.0
             if inL:
                 hL, utL, unL = q[H, jL, i], vel[0, jL, i], vel[1, jL, i]
+                lamL, kgL, gnL = lam[jL, i], kg[jL, i], aux[GY, jL, i]
+                muL = (1.0 - lamL) * tanphi * aux[GZ, jL, i]
                 w = aux[INVA, jL, i]
             if inR:
                 hR, utR, unR = q[H, jR, i], vel[0, jR, i], vel[1, jR, i]
+                lamR, kgR, gnR = lam[jR, i], kg[jR, i], aux[GY, jR, i]
+                muR = (1.0 - lamR) * tanphi * aux[GZ, jR, i]
                 w = max(w, aux[INVA, jR, i])
             w *= fy[LEN, f, i]
-            if inL and inR:
-                if reuse_held:
-                    hold = held[f, i] != 0
-                else:
-                    hold = (q[HU, jL, i] == 0.0 and q[HV, jL, i] == 0.0 and q[HU, jR, i] == 0.0
-                            and q[HV, jR, i] == 0.0 and (hL > 0.0 or hR > 0.0)
-                            and face_is_held(hL, kg[jL, i], aux[GY, jL, i], (1.0 - lam[jL, i]) * tanphi * aux[GZ, jL, i],
-                                             hR, kg[jR, i], aux[GY, jR, i], (1.0 - lam[jR, i]) * tanphi * aux[GZ, jR, i],
-                                             fy[DIST, f, i]))
-                    held[f, i] = hold
-                if hold:
-                    PL = 0.5 * kg[jL, i] * hL * hL
-                    PR = 0.5 * kg[jR, i] * hR * hR
-                    fh, fn, ft, fl, fj = 0.0, PL, 0.0, 0.0, PR - PL
-                    s = math.sqrt(max(kg[jL, i] * hL, kg[jR, i] * hR))
-                elif second:
-                    hLL = hL
-                    uLL = unL
-                    vLL = utL
-                    if jL >= 1 and wall[jL - 1, i] == 0:
-                        hLL, vLL, uLL = q[H, jL - 1, i], vel[0, jL - 1, i], vel[1, jL - 1, i]
-                    hRR = hR
-                    uRR = unR
-                    vRR = utR
-                    if jR + 1 < ny and wall[jR + 1, i] == 0:
-                        hRR, vRR, uRR = q[H, jR + 1, i], vel[0, jR + 1, i], vel[1, jR + 1, i]
-                    dh = hR - hL
-                    du = unR - unL
-                    dv = utR - utL
-                    hLf = hL + 0.5 * _minmod(hL - hLL, dh)
-                    uLf = unL + 0.5 * _minmod(unL - uLL, du)
-                    vLf = utL + 0.5 * _minmod(utL - vLL, dv)
-                    hRf = hR - 0.5 * _minmod(dh, hRR - hR)
-                    uRf = unR - 0.5 * _minmod(du, uRR - unR)
-                    vRf = utR - 0.5 * _minmod(dv, vRR - utR)
-                    fh, fn, ft, fl, s = hllc(hLf, uLf, vLf, lam[jL, i], kg[jL, i],
-                                             hRf, uRf, vRf, lam[jR, i], kg[jR, i], h_dry)
-                    fj = 0.0
-                else:
-                    fh, fn, ft, fl, s = hllc(hL, unL, utL, lam[jL, i], kg[jL, i],
-                                             hR, unR, utR, lam[jR, i], kg[jR, i], h_dry)
-                    fj = 0.0
-            elif inL:
-                ug = -unL
-                if f == ny and open_hi and unL > 0.0:
-                    ug = unL
-                fh, fn, ft, fl, s = hllc(hL, unL, utL, lam[jL, i], kg[jL, i],
-                                         hL, ug, utL, lam[jL, i], kg[jL, i], h_dry)
-                fj = 0.0
-            else:
-                ug = -unR
-                if f == 0 and open_lo and unR < 0.0:
-                    ug = unR
-                fh, fn, ft, fl, s = hllc(hR, ug, utR, lam[jR, i], kg[jR, i],
-                                         hR, unR, utR, lam[jR, i], kg[jR, i], h_dry)
-                fj = 0.0
+            hLL, uLL, vLL, hRR, uRR, vRR = hL, unL, utL, hR, unR, utR
+            if second and jL >= 1 and wall[jL - 1, i] == 0:
+                hLL, vLL, uLL = q[H, jL - 1, i], vel[0, jL - 1, i], vel[1, jL - 1, i]
+            if second and jR + 1 < ny and wall[jR + 1, i] == 0:
+                hRR, vRR, uRR = q[H, jR + 1, i], vel[0, jR + 1, i], vel[1, jR + 1, i]
+            fh, fn, ft, fl, fj, s, hold = _face_scalar(
+                inL, hL, unL, utL, lamL, kgL, gnL, muL, hLL, uLL, vLL,
+                inR, hR, unR, utR, lamR, kgR, gnR, muR, hRR, uRR, vRR,
+                fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, second, reuse_held, held[f, i] != 0,
+                h_dry)
+            held[f, i] = hold
             G[f, FH, i] = fh
             G[f, FN, i] = fn
             G[f, FT, i] = ft
