@@ -20,7 +20,7 @@ import dask.array as da
 import numpy as np
 import xarray as xr
 
-from .task import MAP_ATTRS, SCALARS, STATUS_DONE, gauge_times, parameter_attrs, solver_version
+from .task import MAP_ATTRS, SCALARS, gauge_times, parameter_attrs, solver_version
 
 warnings.filterwarnings("ignore", message=".*Consolidated metadata.*")
 

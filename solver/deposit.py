@@ -50,11 +50,6 @@ def deposit_summary(result, terrain, threshold: float, origin_x: float | None = 
     return out
 
 
-def release_centroid_x(depth, terrain) -> float:
-    vol = depth * terrain.cell_area
-    return float((vol.sum(axis=0) * terrain.x).sum() / vol.sum())
-
-
 def front_position(depth, terrain, threshold: float) -> float:
     """Largest x of a cell deeper than ``threshold`` (NaN if none)."""
     cols = np.flatnonzero((depth > threshold).any(axis=0))

@@ -23,7 +23,7 @@ from .plan import Plan, active_box, make_plan
 from .pore_pressure import PorePressure, record_rest, relax, set_uniform, snout_flags
 from .scene import Scene
 from .state import FH, H, HU, HV, LEN
-from .sweep import (ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_KE, ST_MOVING, ST_VOL, cell_coefficients, copy_box,
+from .sweep import (ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_KE, ST_MOVING, cell_coefficients, copy_box,
                     track, update, x_fluxes, y_fluxes)
 
 STOP_REASONS = {

@@ -2,9 +2,12 @@ r"""Grid sweeps: one loop per concern, each calling the pointwise kernels of :mo
 
 One time step of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3) is
 
-1. :func:`cell_coefficients` - the lateral stress coefficient k_ap of every wet cell from the sign of
-   div v (active where the flow extends, passive where it compresses, 1 at rest) and ``kg = kappa g_z``;
-2. :func:`x_fluxes`, :func:`y_fluxes` - HLLC fluxes on every face of the active box, with the static Coulomb
+1. :func:`cell_coefficients` - velocities, the lateral stress coefficient k_ap of every wet cell from the sign
+   of div v (active where the flow extends, passive where it compresses, 1 at rest), ``kg = kappa g_z``, and the
+   packed primitives ``P`` the other passes read;
+2. :func:`x_fluxes`, :func:`y_fluxes` - HLLC fluxes on every face of the active box: a vector pass computes
+   every interior face with the select-form :func:`solver.riemann.hllc_select` on contiguous scratch blocks,
+   then a scalar pass (:func:`_face_scalar`) redoes walls, edges and faces between cells at rest, with the static Coulomb
    hold of :func:`solver.riemann.face_is_held` and reflective / outflow-only edges; each returns per row the
    largest ``|S| L / A`` that sets the time step.  Which faces are held is decided once per step, from the
    state at its start (``held``), and reused by the second Runge-Kutta stage, so an intermediate stage cannot
@@ -38,14 +41,6 @@ NSTAT = 8
 
 _JIT = dict(cache=True, error_model="numpy")
 NF = 6
-
-
-@njit(inline="always", **_JIT)
-def _velocity(q, j, i, h_dry):
-    h = q[H, j, i]
-    if h > h_dry:
-        return h, q[HU, j, i] / h, q[HV, j, i] / h
-    return h, 0.0, 0.0
 
 
 @njit(inline="always", **_JIT)

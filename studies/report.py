@@ -64,7 +64,6 @@ def _load(folder: Path):
 
 
 def _isopach(ax, x, y, h, walls, interval, title, units_cm):
-    import matplotlib.pyplot as plt
     scale = 100.0 if units_cm else 1.0
     top = max(float(h.max()), interval * 1.01)
     levels = np.arange(interval, top + interval, interval)

@@ -3,7 +3,6 @@ analysis that runs on stored results."""
 
 import pickle
 
-import numpy as np
 import pytest
 
 from studies.experiments import EXPERIMENTS

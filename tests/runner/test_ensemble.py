@@ -1,6 +1,5 @@
 """The ensemble runner on real dask clusters, its zarr store, resume after a real kill, and bad study files."""
 
-import json
 import os
 import signal
 import socket
