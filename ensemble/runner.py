@@ -20,7 +20,8 @@ import numpy as np
 from . import store
 from .params import member_hash, members, varied
 from .study import Study
-from .task import STATUS_DONE, STATUS_FAILED, build_member_inputs, nominal_values, run_member, solver_version
+from .task import (STATUS_DONE, STATUS_FAILED, build_member_inputs, failed_member, nominal_values, run_member,
+                   solver_version)
 
 
 @dataclass
@@ -136,6 +137,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
     t_setup = time.perf_counter()
     run_id = f"{time.time():.6f}-{os.getpid()}"
     computed, n_done, n_failed, solver_time, task_time = [], 0, 0, 0.0, 0.0
+    t0, nw = None, 0
     try:
         nw = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
         if progress:
@@ -147,18 +149,29 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         t0 = time.perf_counter()        # steady state: from the first submission to the last write
         it = iter(batches)
         ac = as_completed()
+        batch_of = {}
+
+        def submit(b):
+            fut = client.submit(run_members, study_f, b, pure=False)
+            batch_of[fut.key] = b
+            ac.add(fut)
+
         for b in [next(it) for _ in range(min(2 * nw, len(batches)))]:
-            ac.add(client.submit(run_members, study_f, b, pure=False))
+            submit(b)
         bar = None
         if progress:
             from tqdm import tqdm
             bar = tqdm(total=len(todo), unit="member", disable=None, smoothing=0.1)
         for fut in ac:
-            results = fut.result()
+            try:
+                results = fut.result()
+            except Exception as exc:     # the task itself died (a worker killed by the OS, KilledWorker, ...)
+                results = [failed_member(i, h, f"{type(exc).__name__}: {exc}") for i, _, h in batch_of[fut.key]]
+            batch_of.pop(fut.key, None)
             fut.release()
             nxt = next(it, None)
             if nxt is not None:
-                ac.add(client.submit(run_members, study_f, nxt, pure=False))
+                submit(nxt)
             for ds1 in results:
                 i = int(ds1.member.values[0])
                 writer.write(ds1)
@@ -178,7 +191,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
             bar.close()
     finally:
         t_end = time.perf_counter()
-        t0 = locals().get("t0", t_end)
+        t0 = t_end if t0 is None else t0
         wall = t_end - t0
         setup = t0 - t_setup
         store.log_run(out, dict(run=run_id, finished=True, n=len(computed), wall=wall, setup=setup, workers=workers,

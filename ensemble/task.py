@@ -134,41 +134,45 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         s = deposit_summary(r, t, threshold, origin_x=release_x)
         if not np.all(np.isfinite(r.depth)):
             raise FloatingPointError("non-finite depth in the result")
-        status, reason = STATUS_DONE, ""
     except Exception as exc:  # a failed member is data, not a lost exception
-        status = STATUS_FAILED
         reason = f"{type(exc).__name__}: {exc}"
         if not isinstance(exc, (ValueError, FloatingPointError)):
             reason += " | " + traceback.format_exc(limit=3).replace("\n", " ")
-        r = s = t = None
+        return failed_member(index, member_hash, reason, time.perf_counter() - t0)
     wall = time.perf_counter() - t0
-    data = {}
-    if status == STATUS_DONE:
-        vals = dict(runout=s["runout"], travel_angle=s["travel_angle"], stop_time=r.time,
-                    stop_rule=STOP_CODES[r.stop_reason], deposit_area=s["area"], volume=s["volume"],
-                    max_thickness=s["max_thickness"], centroid_x=s["centroid_x"], centroid_y=s["centroid_y"],
-                    length=s["length"], width=s["width"], mass_error=r.mass_error, volume_outflow=r.mass_outflow,
-                    steps=r.steps, cell_updates=r.cell_updates, wall_time=r.wall_time)
-    else:
-        vals = {k: (np.nan if dt.startswith("f") else -1) for k, (_, _, dt) in SCALARS.items()}
-    for k, (units, long_name, dt) in SCALARS.items():
-        data[k] = ("member", np.array([vals[k]], dtype=dt), dict(units=units, long_name=long_name))
-    data["status"] = ("member", np.array([status], "i1"), {})
+    vals = dict(runout=s["runout"], travel_angle=s["travel_angle"], stop_time=r.time,
+                stop_rule=STOP_CODES[r.stop_reason], deposit_area=s["area"], volume=s["volume"],
+                max_thickness=s["max_thickness"], centroid_x=s["centroid_x"], centroid_y=s["centroid_y"],
+                length=s["length"], width=s["width"], mass_error=r.mass_error, volume_outflow=r.mass_outflow,
+                steps=r.steps, cell_updates=r.cell_updates, wall_time=r.wall_time)
+    data = {k: ("member", np.array([vals[k]], dtype=dt), dict(units=units, long_name=long_name))
+            for k, (units, long_name, dt) in SCALARS.items()}
+    data["status"] = ("member", np.array([STATUS_DONE], "i1"), {})
     data["member_hash"] = ("member", np.array([member_hash], "i8"), {})
-    if status == STATUS_DONE:
-        fields = dict(thickness=r.depth, max_depth=r.max_depth, max_speed=r.max_speed,
-                      arrival_time=r.arrival_time,
-                      lambda_at_rest=r.lam_at_rest if r.lam_at_rest is not None else np.full(t.shape, np.nan))
-        for name in study.outputs.maps:
-            units, long_name = MAP_ATTRS[name]
-            data[name] = (("member", "y", "x"), fields[name][None].astype(np.float32),
-                          dict(units=units, long_name=long_name))
-        if study.outputs.gauges:
-            tg = gauge_times(study)
-            g = np.stack([np.interp(tg, r.gauge_times, r.gauge_depth[:, k], right=np.nan)
-                          for k in range(len(study.outputs.gauges))])
-            data["gauge_depth"] = (("member", "gauge", "gauge_time"), g[None].astype(np.float32),
-                                   dict(units="m", long_name="flow depth at the gauge, normal to the bed"))
+    fields = dict(thickness=r.depth, max_depth=r.max_depth, max_speed=r.max_speed, arrival_time=r.arrival_time,
+                  lambda_at_rest=r.lam_at_rest if r.lam_at_rest is not None else np.full(t.shape, np.nan))
+    for name in study.outputs.maps:
+        units, long_name = MAP_ATTRS[name]
+        data[name] = (("member", "y", "x"), fields[name][None].astype(np.float32),
+                      dict(units=units, long_name=long_name))
+    if study.outputs.gauges:
+        tg = gauge_times(study)
+        g = np.stack([np.interp(tg, r.gauge_times, r.gauge_depth[:, k], right=np.nan)
+                      for k in range(len(study.outputs.gauges))])
+        data["gauge_depth"] = (("member", "gauge", "gauge_time"), g[None].astype(np.float32),
+                               dict(units="m", long_name="flow depth at the gauge, normal to the bed"))
+    ds = xr.Dataset(data, coords={"member": ("member", [index])})
+    ds.attrs["reason"] = ""
+    ds.attrs["task_wall_time"] = wall
+    return ds
+
+
+def failed_member(index: int, member_hash: int, reason: str, wall: float = 0.0) -> xr.Dataset:
+    """The record of a member that produced no result: fill values, ``status = 2`` and the reason."""
+    data = {k: ("member", np.array([np.nan if dt.startswith("f") else -1], dtype=dt),
+                dict(units=units, long_name=long_name)) for k, (units, long_name, dt) in SCALARS.items()}
+    data["status"] = ("member", np.array([STATUS_FAILED], "i1"), {})
+    data["member_hash"] = ("member", np.array([member_hash], "i8"), {})
     ds = xr.Dataset(data, coords={"member": ("member", [index])})
     ds.attrs["reason"] = reason
     ds.attrs["task_wall_time"] = wall

@@ -162,3 +162,26 @@ def test_a_store_of_another_study_is_left_untouched(mini_study, tmp_path):
                        cwd=tmp_path, capture_output=True, text=True)
     assert r.returncode == 2 and "different study" in r.stderr
     np.testing.assert_array_equal(xr.open_zarr(out)["thickness"].values, before)
+
+
+def test_a_worker_that_dies_is_recorded_and_the_run_goes_on(mini_study, tmp_path, monkeypatch):
+    """A task that kills its worker process (as an out-of-memory kill would) ends as failed members with the
+    reason, after dask's retries; the other members are stored."""
+    import dask
+    import distributed  # noqa: F401  (loads the distributed config section)
+    from ensemble import runner
+
+    real = runner.run_members
+
+    def deadly(study, batch, threads=1):
+        if batch[0][0] == 2:
+            os.kill(os.getpid(), signal.SIGKILL)
+        return real(study, batch, threads)
+
+    monkeypatch.setattr(runner, "run_members", deadly)
+    out = tmp_path / "k.zarr"
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        rep = run_study(load_study(mini_study()), out, workers=2, progress=False)
+    status = xr.open_zarr(out)["status"].values
+    assert status[2] == 2 and np.sum(status == 1) == 5 and rep.failed == 1
+    assert "KilledWorker" in store.failures(out)[2]
