@@ -25,6 +25,7 @@ normal/tangential frame (the component index sits in the middle so that one row 
                     static Coulomb friction, where each side feels its own hydrostatic pressure (the bed takes up
                     the difference).
     FS              ``|S| L / A`` of the face (time-step bound)
+    FX              1 where the vector pass left the face to the scalar pass (walls, faces at rest), else 0
 
 Packed primitives ``P[j, k, i]`` written once per stage by ``cell_coefficients`` for the vector pass:
     PH, PU, PV, PLAM, PKG, PINVA, PWALL   depth, velocities, lambda, kappa g_z, 1/area, wall flag (0/1)
@@ -41,8 +42,8 @@ NAUX = 6
 LEN, DIST = 0, 1
 NFACE = 2
 
-FH, FN, FT, FL, FJ, FS = 0, 1, 2, 3, 4, 5
-NFLUX = 6
+FH, FN, FT, FL, FJ, FS, FX = 0, 1, 2, 3, 4, 5, 6
+NFLUX = 7
 
 PH, PU, PV, PLAM, PKG, PINVA, PWALL, PSTRESS, PBAND = 0, 1, 2, 3, 4, 5, 6, 7, 8
 NPRIM = 9

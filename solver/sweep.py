@@ -29,7 +29,7 @@ import numpy as np
 from numba import njit, prange
 
 from .riemann import face_is_held, hllc, hllc_select
-from .state import (CXX, CYY, DIST, FH, FJ, FL, FN, FS, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, PH, PINVA,
+from .state import (CXX, CYY, DIST, FH, FJ, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, PH, PINVA,
                     PBAND, PKG, PLAM, PSTRESS, PU, PV, PWALL)
 
 MODE_SWITCHING, MODE_ACTIVE, MODE_PASSIVE, MODE_ISOTROPIC = 0, 1, 2, 3
@@ -40,7 +40,7 @@ ST_HMIN, ST_MOVING, ST_CHANGED, ST_KE, ST_VOL, ST_ILO, ST_IHI, ST_CLIPPED = rang
 NSTAT = 8
 
 _JIT = dict(cache=True, error_model="numpy")
-NF = 6
+NF = 7
 
 
 @njit(inline="always", **_JIT)
@@ -152,6 +152,7 @@ def _fast_faces(XL, XR, n_un, n_ut, length, h_dry, Y):
         ordinary = (XL[PWALL, k] + XR[PWALL, k] == 0.0) and not (uL == 0.0 and vL == 0.0 and uR == 0.0
                                                                   and vR == 0.0)
         Y[FS, k] = s * length[k] * max(XL[PINVA, k], XR[PINVA, k]) if ordinary else 0.0
+        Y[FX, k] = 0.0 if ordinary else 1.0
 
 
 @njit(inline="always", **_JIT)
@@ -169,6 +170,16 @@ def _fast_row(P, jL, jR, lo, kr, m, n_un, n_ut, length, h_dry, Fout, f0):
     _fast_faces(XL, XR, n_un, n_ut, Lb, h_dry, Y)
     for r in range(NF):
         Fout[r, f0:f0 + m] = Y[r, :]
+    return _row_max(Y[FS])
+
+
+@njit(fastmath=True, **_JIT)
+def _row_max(a):
+    """max of a row of finite, non-negative numbers (fastmath lets the reduction vectorise)."""
+    m = 0.0
+    for k in range(a.shape[0]):
+        m = max(m, a[k])
+    return m
 
 
 @njit(inline="always", **_JIT)
@@ -225,18 +236,17 @@ def x_fluxes(q, vel, P, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi,
         smax = 0.0
         lo = max(i0, 1)
         hi = min(i1, nx - 1)
-        if not second and hi >= lo:
-            _fast_row(P, j, j, lo - 1, 1, hi + 1 - lo, PU, PV, fx[LEN, j, lo:hi + 1], h_dry, F[j], lo)
+        fast = not second and hi >= lo
+        if fast:
+            smax = _fast_row(P, j, j, lo - 1, 1, hi + 1 - lo, PU, PV, fx[LEN, j, lo:hi + 1], h_dry, F[j], lo)
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
+            if fast and f >= lo and f <= hi and F[j, FX, f] == 0.0:
+                continue    # an ordinary interior face: done by the vector pass
             iL = f - 1
             iR = f
             inL = iL >= 0 and wall[j, iL] == 0
             inR = iR < nx and wall[j, iR] == 0
-            if not second and inL and inR and not (vel[0, j, iL] == 0.0 and vel[1, j, iL] == 0.0
-                                                    and vel[0, j, iR] == 0.0 and vel[1, j, iR] == 0.0):
-                smax = max(smax, F[j, FS, f])
-                continue    # an ordinary interior face: done by the vector pass
             if not inL and not inR:
                 for k in range(NF):
                     F[j, k, f] = 0.0
@@ -288,16 +298,15 @@ def y_fluxes(q, vel, P, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi,
         jL = f - 1
         jR = f
         smax = 0.0
-        if not second and jL >= 0 and jR < ny and i1 > i0:
-            _fast_row(P, jL, jR, i0, 0, i1 - i0, PV, PU, fy[LEN, f, i0:i1], h_dry, G[f], i0)
+        fast = not second and jL >= 0 and jR < ny and i1 > i0
+        if fast:
+            smax = _fast_row(P, jL, jR, i0, 0, i1 - i0, PV, PU, fy[LEN, f, i0:i1], h_dry, G[f], i0)
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
+            if fast and G[f, FX, i] == 0.0:
+                continue
             inL = jL >= 0 and wall[jL, i] == 0
             inR = jR < ny and wall[jR, i] == 0
-            if not second and inL and inR and not (vel[0, jL, i] == 0.0 and vel[1, jL, i] == 0.0
-                                                    and vel[0, jR, i] == 0.0 and vel[1, jR, i] == 0.0):
-                smax = max(smax, G[f, FS, i])
-                continue
             if not inL and not inR:
                 for k in range(NF):
                     G[f, k, i] = 0.0

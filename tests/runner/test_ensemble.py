@@ -183,5 +183,16 @@ def test_a_worker_that_dies_is_recorded_and_the_run_goes_on(mini_study, tmp_path
     with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
         rep = run_study(load_study(mini_study()), out, workers=2, progress=False)
     status = xr.open_zarr(out)["status"].values
-    assert status[2] == 2 and np.sum(status == 1) == 5 and rep.failed == 1
-    assert "KilledWorker" in store.failures(out)[2]
+    reasons = store.failures(out)
+    assert status[2] == 2 and "KilledWorker" in reasons[2]
+    # a task queued on the dying worker is lost with it (dask's rule), the others are stored
+    for i in np.flatnonzero(status == 2):
+        assert "KilledWorker" in reasons[int(i)]
+    assert np.sum(status == 1) >= 3 and rep.failed == np.sum(status == 2)
+    # failed members are kept until asked for again; with the cause gone they complete
+    monkeypatch.setattr(runner, "run_members", real)
+    again = run_study(load_study(mini_study()), out, workers=2, progress=False)
+    assert again.computed == []
+    retry = run_study(load_study(mini_study()), out, workers=2, progress=False, retry_failed=True)
+    assert sorted(retry.computed) == sorted(np.flatnonzero(status == 2).tolist())
+    assert np.all(xr.open_zarr(out)["status"].values == 1)
