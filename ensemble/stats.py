@@ -82,6 +82,13 @@ def summary(ds: xr.Dataset) -> str:
         if d.get("n"):
             lines.append(f"  {var} [{d['units']}]: median {d['median']:.4g}, 5-95 % {d['q05']:.4g} .. {d['q95']:.4g}"
                          f", mean {d['mean']:.4g} +/- {d['sd']:.4g}")
+    if ds.attrs.get("design") == "saltelli" and np.all(st == 1):
+        try:
+            for n, v in sobol_indices(ds).items():
+                lines.append(f"  Sobol indices of runout for {n}: first order {v['S1']:.2f} +/- {v['S1_conf']:.2f}, "
+                             f"total {v['ST']:.2f} +/- {v['ST_conf']:.2f}")
+        except ValueError as exc:
+            lines.append(f"  Sobol indices: {exc}")
     maps = [v for v in ds.data_vars if ds[v].dims == ("member", "y", "x")]
     lines.append("  maps: " + (", ".join(maps) if maps else "none") + "; variables: " +
                  ", ".join(sorted(v for v in ds.data_vars if ds[v].dims == ("member",))))

@@ -196,3 +196,20 @@ def test_a_worker_that_dies_is_recorded_and_the_run_goes_on(mini_study, tmp_path
     retry = run_study(load_study(mini_study()), out, workers=2, progress=False, retry_failed=True)
     assert sorted(retry.computed) == sorted(np.flatnonzero(status == 2).tolist())
     assert np.all(xr.open_zarr(out)["status"].values == 1)
+
+
+def test_saltelli_design_end_to_end(mini_study, tmp_path):
+    """A Saltelli design runs N (d + 2) members and yields Sobol indices of the stored runouts; the volume scale
+    moves the runout far more than the friction angle does over these ranges."""
+    from ensemble.stats import sobol_indices, summary
+    p = mini_study(params='phi_bed = { dist = "uniform", low = 24.0, high = 26.0 }\n'
+                          'volume_scale = { dist = "uniform", low = 0.3, high = 1.0 }',
+                   design='kind = "saltelli"\nn = 4\nseed = 1')
+    rep = run_study(load_study(p), tmp_path / "s.zarr", workers=2, progress=False)
+    assert rep.done == 4 * (2 + 2)
+    ds = xr.open_zarr(tmp_path / "s.zarr")
+    idx = sobol_indices(ds)
+    assert set(idx) == {"phi_bed", "volume_scale"}
+    assert all(np.isfinite(v["ST"]) for v in idx.values())
+    assert idx["volume_scale"]["ST"] > 5 * idx["phi_bed"]["ST"]
+    assert "Sobol indices of runout" in summary(ds)
