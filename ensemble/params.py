@@ -23,14 +23,17 @@ def varied(study: Study) -> list[str]:
     return [k for k, s in study.parameters.items() if not isinstance(s, (Fixed, float, int))]
 
 
+def fixed_value(spec) -> float | None:
+    """The value of a parameter spec that does not vary (a number or ``{value = ...}``), else None."""
+    if isinstance(spec, (float, int)):
+        return float(spec)
+    if isinstance(spec, Fixed):
+        return spec.value
+    return None
+
+
 def fixed(study: Study) -> dict[str, float]:
-    out = {}
-    for k, s in study.parameters.items():
-        if isinstance(s, (float, int)):
-            out[k] = float(s)
-        elif isinstance(s, Fixed):
-            out[k] = s.value
-    return out
+    return {k: v for k, v in ((k, fixed_value(s)) for k, s in study.parameters.items()) if v is not None}
 
 
 def _ppf(spec, u: np.ndarray) -> np.ndarray:

@@ -52,16 +52,14 @@ MAP_ATTRS = {
 
 def nominal_values(study: Study) -> dict[str, float]:
     """One value per declared parameter: fixed values, the first listed value, a distribution's centre."""
-    from .params import _ppf
+    from .params import _ppf, fixed_value
     from .study import Choice
     out = {}
     for k, s in study.parameters.items():
-        if isinstance(s, (int, float)):
-            out[k] = float(s)
-        elif isinstance(s, Choice):
-            out[k] = float(s.values[0])
-        else:
-            out[k] = s.value if hasattr(s, "value") else float(_ppf(s, np.array([0.5]))[0])
+        v = fixed_value(s)
+        if v is None:
+            v = float(s.values[0]) if isinstance(s, Choice) else float(_ppf(s, np.array([0.5]))[0])
+        out[k] = v
     return out
 
 

@@ -65,11 +65,9 @@ class Material:
 
     @property
     def k_act_pass(self) -> tuple[float, float]:
-        """(k_act, k_pass) of Iverson & Denlinger (2001, eq. 7)."""
-        c2 = math.cos(math.radians(self.phi_int)) ** 2
-        t2 = math.tan(math.radians(self.phi_bed)) ** 2
-        root = math.sqrt(max(0.0, 1.0 - c2 * (1.0 + t2)))
-        return 2.0 * (1.0 - root) / c2 - 1.0, 2.0 * (1.0 + root) / c2 - 1.0
+        """(k_act, k_pass) of Iverson & Denlinger (2001, eq. 7), from :func:`solver.riemann.earth_pressure`."""
+        from .riemann import earth_pressure
+        return earth_pressure(math.radians(self.phi_int), math.radians(self.phi_bed))
 
     @property
     def lambda_hydrostatic(self) -> float:

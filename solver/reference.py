@@ -14,12 +14,6 @@ from .sweep import DIV_TOL
 from .state import CXX, CYY, DIST, GX, GY, GZ, H, HU, HV, INVA, LEN
 
 
-def earth_pressure(phi_int_rad, phi_bed_rad):
-    c2 = np.cos(phi_int_rad) ** 2
-    root = np.sqrt(np.maximum(0.0, 1.0 - c2 * (1.0 + np.tan(phi_bed_rad) ** 2)))
-    return 2.0 * (1.0 - root) / c2 - 1.0, 2.0 * (1.0 + root) / c2 - 1.0
-
-
 def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     """Vectorised twin of :func:`solver.riemann.hllc`; returns (F_h, F_n, F_t, F_lambda, s_max) arrays."""
     hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR = np.broadcast_arrays(
