@@ -15,7 +15,7 @@ import numpy as np
 from .material import Material
 from .scene import Scene
 from .state import HU, HV, H, NFLUX, NPRIM, NSTATE
-from .sweep import MODE_ACTIVE, MODE_ISOTROPIC, MODE_PASSIVE, MODE_SWITCHING, NSTAT
+from .sweep import MODE_ACTIVE, MODE_ISOTROPIC, MODE_PASSIVE, MODE_SWITCHING, NSTAT, ST_IHI, ST_ILO
 
 _MODES = {"switching": MODE_SWITCHING, "active": MODE_ACTIVE, "passive": MODE_PASSIVE,
           "isotropic": MODE_ISOTROPIC}
@@ -106,3 +106,17 @@ def active_box(h: np.ndarray, margin: int):
     cols = np.flatnonzero((h[rows[0]:rows[-1] + 1] > 0.0).any(axis=0))
     return (max(0, rows[0] - margin), min(ny, rows[-1] + 1 + margin),
             max(0, cols[0] - margin), min(nx, cols[-1] + 1 + margin))
+
+
+def box_after_step(stats: np.ndarray, box, shape, margin: int):
+    """The active box for the next step, from the rows and columns that :func:`solver.sweep.update` found
+    holding mass inside ``box`` (all mass lies inside it), so no pass over the whole grid is needed."""
+    ny, nx = shape
+    j0, j1 = box[0], box[1]
+    ihi = stats[j0:j1, ST_IHI]
+    rows = np.flatnonzero(ihi >= 0)
+    if rows.size == 0:
+        return None
+    ilo = int(stats[j0:j1, ST_ILO][rows].min())
+    return (max(0, j0 + int(rows[0]) - margin), min(ny, j0 + int(rows[-1]) + 1 + margin),
+            max(0, ilo - margin), min(nx, int(ihi[rows].max()) + 1 + margin))

@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .material import Material
-from .plan import Plan, active_box, make_plan
+from .plan import Plan, active_box, box_after_step, make_plan
 from .pore_pressure import PorePressure, record_rest, relax, set_uniform, snout_flags
 from .scene import Scene
 from .state import FH, H, HU, HV, LEN
@@ -247,7 +247,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
                     break
             else:
                 quiet_since = None
-        box = active_box(plan.q[H], plan.margin)
+        box = box_after_step(plan.stats, box, (ny, nx), plan.margin)
         if box is None:
             reason = "no_mass"
     wall = _time.perf_counter() - wall0
@@ -317,7 +317,7 @@ def _update(plan: Plan, q0, qs, qn, a, dt, box, sources: bool):
 def _advance(plan: Plan, box, order: int, dt: float, rate_known: bool):
     """One step of length dt from plan.q into plan.qn; returns (outflow volume, positivity ok, stages)."""
     q = plan.q
-    if not rate_known:                 # a retry with a smaller dt: k has already moved this step
+    if not rate_known and order == 2:  # a retry: stage 2 overwrote the fluxes of q (k has already moved)
         _fluxes(plan, q, box, order, relax_k=False)
     if order == 1:
         out = dt * _edge_outflow(plan, box)

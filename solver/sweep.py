@@ -36,8 +36,8 @@ MODE_SWITCHING, MODE_ACTIVE, MODE_PASSIVE, MODE_ISOTROPIC = 0, 1, 2, 3
 DIV_TOL = 1e-3
 
 # columns of the per-row statistics returned by update()
-ST_HMIN, ST_MOVING, ST_CHANGED, ST_KE, ST_VOL, ST_ILO, ST_IHI, ST_CLIPPED = range(8)
-NSTAT = 8
+ST_HMIN, ST_MOVING, ST_CHANGED, ST_KE, ST_ILO, ST_IHI, ST_CLIPPED = range(7)
+NSTAT = 7
 
 _JIT = dict(cache=True, error_model="numpy")
 NF = 7
@@ -376,7 +376,6 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
         moving = 0.0
         changed = 0.0
         ke = 0.0
-        vol = 0.0
         ilo = nx
         ihi = -1
         clipped = 0.0
@@ -485,14 +484,12 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
             if h != q0[H, j, i]:
                 changed = 1.0
             if h > 0.0:
-                vol += h / inva
                 ilo = min(ilo, i)
                 ihi = max(ihi, i)
         stats[j, ST_HMIN] = hmin
         stats[j, ST_MOVING] = moving
         stats[j, ST_CHANGED] = changed
         stats[j, ST_KE] = ke
-        stats[j, ST_VOL] = vol
         stats[j, ST_ILO] = ilo
         stats[j, ST_IHI] = ihi
         stats[j, ST_CLIPPED] = clipped
