@@ -11,6 +11,7 @@ numpy arrays in and out, numba kernels inside; no dask, zarr or xarray here.
 ('at_rest', True)
 """
 
+from . import _vectorize  # noqa: F401  (before any kernel is compiled)
 from .material import Material
 from .pore_pressure import PorePressure
 from .scene import Scene

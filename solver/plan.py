@@ -15,7 +15,8 @@ import numpy as np
 from .material import Material
 from .scene import Scene
 from .state import HU, HV, H, NFLUX, NPRIM, NSTATE
-from .sweep import MODE_ACTIVE, MODE_ISOTROPIC, MODE_PASSIVE, MODE_SWITCHING, NSTAT, ST_IHI, ST_ILO
+from .row_sweep import NSTAT_ROW, n_strips, pack_static
+from .sweep import MODE_ACTIVE, MODE_ISOTROPIC, MODE_PASSIVE, MODE_SWITCHING, ST_IHI, ST_ILO
 
 _MODES = {"switching": MODE_SWITCHING, "active": MODE_ACTIVE, "passive": MODE_PASSIVE,
           "isotropic": MODE_ISOTROPIC}
@@ -61,6 +62,12 @@ class Plan:
     margin: int
     k_strain: float = 0.0
     dt_prev: float = 0.0
+    # first order only: the row sweep's packed static fields, per-strip statistics and y-face rates, and the k it
+    # writes when k relaxes with strain
+    S: np.ndarray | None = None
+    stats_t: np.ndarray | None = None
+    rate_y_t: np.ndarray | None = None
+    kap_next: np.ndarray | None = None
 
 
 def make_plan(scene: Scene, material: Material, order: int, h_dry: float | None) -> Plan:
@@ -86,7 +93,7 @@ def make_plan(scene: Scene, material: Material, order: int, h_dry: float | None)
         q=q, qn=q.copy(), qs=q.copy(), lam=lam, kap=np.ones((ny, nx)), vel=np.zeros((2, ny, nx)), P=np.zeros((ny, NPRIM, nx)), kg=np.zeros((ny, nx)),
         F=np.zeros((ny, NFLUX, nx + 1)), G=np.zeros((ny + 1, NFLUX, nx)),
         held_x=np.zeros((ny, nx + 1), np.uint8), held_y=np.zeros((ny + 1, nx), np.uint8),
-        rowmax_x=np.zeros(ny), rowmax_y=np.zeros(ny + 1), stats=np.zeros((ny, NSTAT)),
+        rowmax_x=np.zeros(ny), rowmax_y=np.zeros(ny + 1), stats=np.zeros((ny, NSTAT_ROW)),
         aux=t.aux, fx=t.fx, fy=t.fy, wall=scene.walls.astype(np.uint8),
         open_x=(e["x_lo"] == "open", e["x_hi"] == "open"), open_y=(e["y_lo"] == "open", e["y_hi"] == "open"),
         k_act=k_act, k_pass=k_pass, mode=_MODES[material.earth_pressure],
@@ -94,6 +101,9 @@ def make_plan(scene: Scene, material: Material, order: int, h_dry: float | None)
         visc=material.viscous_coefficient, h_dry=float(h_dry), h_tol=1e-12 * max(hmax, 1e-300),
         do_y=ny > 1, curvature=t.curved, transverse=ny > 1, tracer=False,
         margin=2 + (order == 2), k_strain=material.k_strain,
+        S=pack_static(t.aux, t.fx, t.fy, scene.walls) if order == 1 else None,
+        stats_t=np.zeros((n_strips(nx), ny, NSTAT_ROW)), rate_y_t=np.zeros((n_strips(nx), ny + 1)),
+        kap_next=np.ones((ny, nx)) if material.k_strain > 0.0 else np.ones((1, 1)),
     )
 
 

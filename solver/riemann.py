@@ -140,11 +140,15 @@ def face_is_held(hL, kgL, gnL, muL, hR, kgR, gnR, muR, dist):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def hllc_select(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
+def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR, ihR, h_dry):
     """:func:`hllc` written with selects only (no early return), so that a loop over faces can vectorise.
 
-    Same arguments and results; the dry-dry face gives zeros.  Denominators that vanish in branches that are
-    not selected are replaced by 1 so that no NaN is ever formed.
+    Besides the arguments of :func:`hllc` it takes what each cell can compute once for all of its faces: the
+    gravity-wave speed ``c = sqrt(kg h)``, the pressure ``P = kg h^2 / 2`` (both 0 for a dry cell) and ``ih = 1/h``
+    (any finite number for a dry cell).  Only the star state of the side that is used is formed, so a face costs
+    three divisions and two square roots.  Same results as :func:`hllc` up to rounding (``q_K`` is evaluated as
+    ``sqrt((h_* + h_K) h_* / 2) / h_K``); the dry-dry face gives zeros.  Denominators that vanish in branches
+    that are not selected are replaced by 1 so that no NaN is ever formed.
     """
     wetL = hL > h_dry
     wetR = hR > h_dry
@@ -154,14 +158,10 @@ def hllc_select(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     hR = hR if wetR else 0.0
     unR = unR if wetR else 0.0
     utR = utR if wetR else 0.0
-    cL = math.sqrt(kgL * hL)
-    cR = math.sqrt(kgR * hR)
-    PL = 0.5 * kgL * hL * hL
-    PR = 0.5 * kgR * hR * hR
     c_star = max(0.0, 0.5 * (cL + cR) + 0.25 * (unL - unR))
     h_star = c_star * c_star / (0.5 * (kgL + kgR))
-    qL = math.sqrt(0.5 * (h_star + hL) * h_star / (hL * hL if wetL else 1.0)) if h_star > hL else 1.0
-    qR = math.sqrt(0.5 * (h_star + hR) * h_star / (hR * hR if wetR else 1.0)) if h_star > hR else 1.0
+    qL = math.sqrt(0.5 * (h_star + hL) * h_star) * ihL if h_star > hL else 1.0
+    qR = math.sqrt(0.5 * (h_star + hR) * h_star) * ihR if h_star > hR else 1.0
     SL = unL - cL * qL
     SR = unR + cR * qR
     mL = hL * (SL - unL)
@@ -173,20 +173,22 @@ def hllc_select(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     SL = unL - cL if dryR else (unR - 2.0 * cR if dryL else SL)
     SR = unL + 2.0 * cL if dryR else (unR + cR if dryL else SR)
     SM = SR if dryR else (SL if dryL else SM)
-    dL = SL - SM
-    dR = SR - SM
-    hsL = hL * (SL - unL) / (dL if dL != 0.0 else 1.0)
-    hsR = hR * (SR - unR) / (dR if dR != 0.0 else 1.0)
     fhL = hL * unL
     fhR = hR * unR
     left = SL >= 0.0
     right = SR <= 0.0
     starL = SM >= 0.0
-    fh_sL = fhL + SL * (hsL - hL)
-    fh_sR = fhR + SR * (hsR - hR)
-    fh = fhL if left else (fhR if right else (fh_sL if starL else fh_sR))
-    fn = fhL * unL + PL if left else (fhR * unR + PR if right else (
-        fhL * unL + PL + SL * (hsL * SM - hL * unL) if starL else fhR * unR + PR + SR * (hsR * SM - hR * unR)))
+    # the star state on the side of the contact that the face sees
+    Sx = SL if starL else SR
+    hx = hL if starL else hR
+    ux = unL if starL else unR
+    dx = Sx - SM
+    hs = hx * (Sx - ux) / (dx if dx != 0.0 else 1.0)
+    fhx = fhL if starL else fhR
+    fh_s = fhx + Sx * (hs - hx)
+    fn_s = fhx * ux + (PL if starL else PR) + Sx * (hs * SM - hx * ux)
+    fh = fhL if left else (fhR if right else fh_s)
+    fn = fhL * unL + PL if left else (fhR * unR + PR if right else fn_s)
     ft = fh * (utL if (left or (not right and starL)) else utR)
     fl = fh * (lamL if (left or (not right and starL)) else lamR)
     wet = wetL or wetR

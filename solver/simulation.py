@@ -16,6 +16,7 @@ import math
 import time as _time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 from .material import Material
@@ -23,8 +24,11 @@ from .plan import Plan, active_box, box_after_step, make_plan
 from .pore_pressure import PorePressure, record_rest, relax, set_uniform, snout_flags
 from .scene import Scene
 from .state import FH, H, HU, HV, LEN
+from .row_sweep import ST_OUT, ST_RATE_X, step_rows
 from .sweep import (ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_KE, ST_MOVING, cell_coefficients, copy_box,
                     track, update, x_fluxes, y_fluxes)
+
+CFL_MAX = 1.0   # a first-order step whose own Courant number came out above this is redone
 
 STOP_REASONS = {
     "t_end": "reached t_end",
@@ -54,6 +58,7 @@ class Result:
     mass_outflow: float
     wall_time: float
     positivity_retries: int = 0
+    cfl_retries: int = 0
     mass_clipped: float = 0.0
     snapshot_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     snapshots: np.ndarray | None = None
@@ -175,6 +180,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     outflow = 0.0
     clipped = 0.0
     retries = 0
+    cfl_retries = 0
+    rate_prev = None
     ke_peak = 0.0
     quiet_since = None
     reason = "t_end"
@@ -186,24 +193,46 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         if steps >= max_steps:
             reason = "max_steps"
             break
-        rate = _fluxes(plan, plan.q, box, order)
-        dt = cfl / rate if rate > 0.0 else t_end - t
         t_next_save = save_times[si] if si < save_times.size else math.inf
-        dt = min(dt, t_end - t, t_next_save - t)
-        for attempt in range(40):
-            out_step, ok, stages = _advance(plan, box, order, dt, rate_known=(attempt == 0))
-            if ok:
-                break
-            retries += 1
-            dt *= 0.5
+        if order == 1:
+            # one sweep computes the fluxes and the update, so dt comes from the last step's wave speeds; the
+            # sweep returns this step's, and a step that broke CFL_MAX is redone at the exact cfl
+            if rate_prev is None:
+                rate_prev = _step_rows(plan, box, 0.0)[2]
+            dt = min(cfl / rate_prev if rate_prev > 0.0 else t_end - t, t_end - t, t_next_save - t)
+            for attempt in range(80):
+                out_step, ok, rate = _step_rows(plan, box, dt)
+                if dt * rate > CFL_MAX:
+                    cfl_retries += 1
+                    dt = min(cfl / rate, t_end - t, t_next_save - t)
+                elif ok:
+                    break
+                else:
+                    retries += 1
+                    dt *= 0.5
+            else:
+                raise FloatingPointError("depth stayed negative after 40 halvings of the time step")
+            rate_prev = rate
+            stages = 1
         else:
-            raise FloatingPointError("depth stayed negative after 40 halvings of the time step")
+            rate = _fluxes(plan, plan.q, box, order)
+            dt = min(cfl / rate if rate > 0.0 else t_end - t, t_end - t, t_next_save - t)
+            for attempt in range(40):
+                out_step, ok, stages = _advance(plan, box, order, dt, rate_known=(attempt == 0))
+                if ok:
+                    break
+                retries += 1
+                dt *= 0.5
+            else:
+                raise FloatingPointError("depth stayed negative after 40 halvings of the time step")
         cell_updates += stages * (box[1] - box[0]) * (box[3] - box[2])
         outflow += out_step
         j0, j1, i0, i1 = box
         st = plan.stats[j0:j1]
         clipped += float(st[:, ST_CLIPPED].sum())
         copy_box(plan.qn, plan.q, j0, j1, i0, i1)
+        if order == 1 and plan.k_strain > 0.0:
+            plan.kap[j0:j1, i0:i1] = plan.kap_next[j0:j1, i0:i1]
         plan.dt_prev = dt
         t_new = t + dt
         for target in (t_next_save, t_end):   # land exactly on the times asked for
@@ -261,6 +290,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         depth=h, u=u, v=v, time=t, steps=steps, cell_updates=int(cell_updates), stop_reason=reason,
         max_depth=max_h, max_speed=max_speed, arrival_time=arrival, mass_initial=mass0,
         mass_final=float(np.sum(h * area)), mass_outflow=outflow, wall_time=wall, positivity_retries=retries,
+        cfl_retries=cfl_retries,
         mass_clipped=clipped, snapshot_times=np.asarray(snap_t), snapshots=np.asarray(snaps) if snaps else None,
         gauge_times=np.asarray(g_t), gauge_depth=np.asarray(g_h) if gauge_cells else None,
         gauge_cells=gauge_cells, lam=plan.lam.copy(), lam_at_rest=lam_rest,
@@ -269,6 +299,20 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
                       curvature=plan.curvature, transverse=plan.transverse, y_sweep=plan.do_y,
                       pore_pressure=evolve),
     )
+
+
+def _step_rows(plan: Plan, box, dt: float):
+    """One first-order step of length dt from plan.q into plan.qn by :func:`solver.row_sweep.step_rows`;
+    returns (outflow volume, positivity ok, ``max(|S| L/A)_x + max(|S| L/A)_y`` of plan.q)."""
+    j0, j1, i0, i1 = box
+    p = plan
+    step_rows(p.q, p.qn, p.lam, p.kap, p.kap_next, p.S, p.k_act, p.k_pass, p.mode, p.tanphi, p.sin_phi_int, p.visc,
+              p.h_dry, p.h_tol, p.open_x[0], p.open_x[1], p.open_y[0], p.open_y[1], p.do_y, p.curvature,
+              p.transverse, p.tracer, p.k_strain, p.dt_prev, dt, j0, j1, i0, i1, numba.get_num_threads(), p.stats_t,
+              p.rate_y_t, p.stats, p.rowmax_y)
+    st = p.stats[j0:j1]
+    rate = float(st[:, ST_RATE_X].max()) + (float(p.rowmax_y[j0:j1 + 1].max()) if p.do_y else 0.0)
+    return dt * float(st[:, ST_OUT].sum()), float(st[:, ST_HMIN].min()) >= 0.0, rate
 
 
 def _fluxes(plan: Plan, q: np.ndarray, box, order: int, reuse_held: bool = False, relax_k: bool = True) -> float:

@@ -142,8 +142,16 @@ def _fast_faces(XL, XR, n_un, n_ut, length, h_dry, Y):
         vL = XL[n_ut, k]
         uR = XR[n_un, k]
         vR = XR[n_ut, k]
-        fh, fn, ft, fl, s = hllc_select(XL[PH, k], uL, vL, XL[PLAM, k], XL[PKG, k],
-                                        XR[PH, k], uR, vR, XR[PLAM, k], XR[PKG, k], h_dry)
+        hL = XL[PH, k]
+        hR = XR[PH, k]
+        kgL = XL[PKG, k]
+        kgR = XR[PKG, k]
+        hwL = hL if hL > h_dry else 0.0
+        hwR = hR if hR > h_dry else 0.0
+        fh, fn, ft, fl, s = hllc_select(hL, uL, vL, XL[PLAM, k], kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL,
+                                        1.0 / (hL if hL > h_dry else 1.0),
+                                        hR, uR, vR, XR[PLAM, k], kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR,
+                                        1.0 / (hR if hR > h_dry else 1.0), h_dry)
         Y[FH, k] = fh
         Y[FN, k] = fn
         Y[FT, k] = ft

@@ -1,0 +1,572 @@
+r"""The first-order step as one sweep over the rows of the active box.
+
+Same scheme as the passes of :mod:`solver.sweep` (coefficients, x fluxes, y fluxes, update with sources; see
+there for the maths), computed row by row so that each stored field is read once per step instead of once per
+pass.  The passes stream some 400 bytes per cell through memory several times a step; at 256^2 and beyond that
+no longer fits the 2 MB L2 cache of a core and the kernels wait on memory (measured: the same update loop ran
+2x slower per cell at 256^2 than at 64^2).  Here a thread keeps, in scratch blocks of its own, a ring of four
+rows of primitives, two rows of coefficients and two rows of y-face fluxes, and per grid row j it
+
+1. gathers the primitives of row j+2 (``h, hu, hv, u, v, 1/h, lambda``, the wall flag, the effective stress
+   ``(1 - lambda) g_z h`` and the dead band of the k switch);
+2. computes k_ap, ``kg = kappa g_z``, ``c = sqrt(kg h)`` and ``P = kg h^2/2`` of row j+1 (the divergence
+   needs rows j and j+2);
+3. computes the fluxes through the y faces between rows j and j+1 and through the x faces of row j: a vector
+   pass with the select-form HLLC over every face, then a scalar pass over walls, edges and faces between cells
+   at rest (the static Coulomb hold), exactly as the sweeps do;
+4. updates row j, sources included, and reduces its statistics.
+
+Layout, which is what makes the loops fast: the columns are cut into strips of ``TW`` cells, and every scratch
+row of a strip, as well as every row of the static fields (gravity, curvature, areas, wall flag, face lengths
+and distances, packed once per run by :func:`pack_static` with the neighbouring columns as ghosts), is a slice
+of a flat array at a multiple of the compile-time stride ``W``.  All fields of one row then sit at constant
+offsets from one pointer: a loop that reads 30 fields needs a handful of registers and runtime alias checks
+instead of 30 (measured: 11.6 against 19 ns per face for the y faces).  A ghost column or row outside the
+domain is a wall, so the box edge needs no special case.
+
+Because the update of row j comes before the fluxes of the rows above it are known, the time step cannot come
+from this step's wave speeds: the caller passes ``dt`` chosen from the previous step's, and the sweep returns
+this step's ``max |S| L/A`` so that the caller can redo the step if its Courant number came out above 1
+(Clawpack's policy with ``cfl_desired`` and ``cfl_max``).
+
+Known limits: first order only (the MUSCL reconstruction would need two more rows in the ring; second order
+uses the passes); the static fields cost 14 doubles per cell on top of the terrain's own.  Results equal the
+passes' to rounding (1/h is formed once per cell and multiplied; inverse distances and areas are precomputed).
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .riemann import hllc_select
+from .state import CXX, CYY, DIST, FH, FJ, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN
+from .sweep import (DIV_TOL, MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NF, NSTAT, ST_CHANGED, ST_CLIPPED,
+                    ST_HMIN, ST_IHI, ST_ILO, ST_KE, ST_MOVING, _face_scalar, _resist, _row_max)
+
+TW = 256        # columns per strip
+W = 264         # stride of a scratch or static row: TW cells and two ghosts, padded to a multiple of 8
+
+# static fields of a strip row: LENW/DISTW belong to a cell's west face (x face i), LENS/DISTS to its south face
+# (y face j); IDX/IDY are 1 / (the bed distance between its two x / y neighbours), AREA = 1/INVA
+S_GX, S_GY, S_GZ, S_CXX, S_CYY, S_INVA, S_WALL, S_LENW, S_DISTW, S_LENS, S_DISTS, S_IDX, S_IDY, S_AREA = range(14)
+NSTATIC = 14
+
+# ring of primitives, field rows of one slot
+R_H, R_HU, R_HV, R_HL, R_U, R_V, R_LAM, R_KAP, R_STRESS, R_BAND, R_WALL, R_IH = range(12)
+NRING = 12
+# ring of coefficients: k_ap, kappa g_z, c = sqrt(kg h), P = kg h^2 / 2 (both of the depth zeroed below h_dry)
+K_K, K_KG, K_C, K_P = range(4)
+NK = 4
+
+# extra columns of the per-row statistics (beyond solver.sweep's ST_*): volume flux out of open edges (m^3/s)
+# and the largest |S| L / A of the row's x faces
+ST_OUT, ST_RATE_X = 7, 8
+NSTAT_ROW = 9
+assert NSTAT == 7
+
+_JIT = dict(cache=True, error_model="numpy")
+# Flat offsets are cast to unsigned before indexing: numba adds a negative-index wrap-around to every signed
+# index, which makes the address data-dependent and stops the vectoriser ("unsafe indirect dependence").
+_u = np.uint64
+
+
+def n_strips(nx: int) -> int:
+    return (nx + TW - 1) // TW
+
+
+def pack_static(aux: np.ndarray, fx: np.ndarray, fy: np.ndarray, wall: np.ndarray) -> np.ndarray:
+    """The static fields of every cell, flat, strip by strip: field f of local column c (0 and TW + 1 are the
+    ghosts, grid column ``t TW - 1 + c``) of grid row j in strip t lies at
+    ``((t (ny + 2) + j + 1) NSTATIC + f) W + c``.
+
+    Ghost cells outside the grid are walls with zero gravity and area; the ghost column east of the grid carries
+    the lengths of the last x faces (``fx[:, :, nx]``) and the ghost row north of it those of the last y faces.
+    """
+    ny, nx = wall.shape
+    S = np.zeros((ny + 2, NSTATIC, nx + 2))
+    for k, src in ((S_GX, aux[GX]), (S_GY, aux[GY]), (S_GZ, aux[GZ]), (S_CXX, aux[CXX]), (S_CYY, aux[CYY]),
+                   (S_INVA, aux[INVA])):
+        S[1:-1, k, 1:-1] = src
+    S[:, S_WALL, :] = 1.0
+    S[1:-1, S_WALL, 1:-1] = wall != 0
+    S[1:-1, S_LENW, 1:] = fx[LEN]
+    S[1:-1, S_DISTW, 1:] = fx[DIST]
+    S[1:, S_LENS, 1:-1] = fy[LEN]
+    S[1:, S_DISTS, 1:-1] = fy[DIST]
+    S[1:-1, S_IDX, 1:-1] = 1.0 / (fx[DIST, :, :-1] + fx[DIST, :, 1:])
+    S[1:-1, S_IDY, 1:-1] = 1.0 / (fy[DIST, :-1, :] + fy[DIST, 1:, :])
+    S[1:-1, S_AREA, 1:-1] = 1.0 / aux[INVA]
+    nt = n_strips(nx)
+    St = np.zeros((nt, ny + 2, NSTATIC, W))
+    St[:, :, S_WALL, :] = 1.0
+    for t in range(nt):
+        c1 = min(TW + 2, nx + 2 - t * TW)
+        St[t, :, :, :c1] = S[:, :, t * TW:t * TW + c1]
+    return St.reshape(-1)
+
+
+@njit(inline="always", **_JIT)
+def _srow(t, ny, jr):
+    """Offset of the static row of grid row jr (-1 .. ny) in strip t."""
+    return (t * (ny + 2) + jr + 1) * NSTATIC * W
+
+
+@njit(inline="always", **_JIT)
+def _gather_cell(q, lam, kap, St, sb, j, i, c, h_dry, tracer, R, r0):
+    """Primitives of grid cell (j, i) into column c of the ring slot at offset r0 (sb: its static row)."""
+    i = _u(i)
+    h = q[H, j, i]
+    hu = q[HU, j, i]
+    hv = q[HV, j, i]
+    wet = h > h_dry
+    ih = 1.0 / (h if wet else 1.0)
+    u = hu * ih if wet else 0.0
+    v = hv * ih if wet else 0.0
+    gz = St[_u(sb + S_GZ * W + c)]
+    lm = lam[j, i]
+    R[_u(r0 + R_H * W + c)] = h
+    R[_u(r0 + R_HU * W + c)] = hu
+    R[_u(r0 + R_HV * W + c)] = hv
+    R[_u(r0 + R_U * W + c)] = u
+    R[_u(r0 + R_V * W + c)] = v
+    R[_u(r0 + R_IH * W + c)] = ih
+    R[_u(r0 + R_LAM * W + c)] = lm
+    R[_u(r0 + R_KAP * W + c)] = kap[j, i]
+    R[_u(r0 + R_STRESS * W + c)] = (1.0 - lm) * gz * h
+    R[_u(r0 + R_BAND * W + c)] = DIV_TOL * (abs(u) + abs(v) + math.sqrt(gz * h))
+    R[_u(r0 + R_WALL * W + c)] = St[_u(sb + S_WALL * W + c)]
+    if tracer:
+        R[_u(r0 + R_HL * W + c)] = q[HL, j, i]
+
+
+@njit(inline="always", **_JIT)
+def _ghost(R, r0, c):
+    for f in range(NRING):
+        R[_u(r0 + f * W + c)] = 0.0
+    R[_u(r0 + R_WALL * W + c)] = 1.0
+    R[_u(r0 + R_IH * W + c)] = 1.0
+
+
+@njit(**_JIT)
+def _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, tracer, R, s):
+    """Primitives of grid row ``jr`` (a wall row if outside the grid), columns ca .. ca+mt-1 (local la ..) and the
+    two ghosts beside them, into ring slot ``s``."""
+    ny, nx = q.shape[1], q.shape[2]
+    r0 = s * NRING * W
+    if jr < 0 or jr >= ny:
+        for c in range(la - 1, la + mt + 1):
+            _ghost(R, r0, c)
+        return
+    sb = _srow(t, ny, jr)
+    for k in range(mt):
+        _gather_cell(q, lam, kap, St, sb, jr, ca + k, la + k, h_dry, tracer, R, r0)
+    if ca >= 1:
+        _gather_cell(q, lam, kap, St, sb, jr, ca - 1, la - 1, h_dry, tracer, R, r0)
+    else:
+        _ghost(R, r0, la - 1)
+    if ca + mt < nx:
+        _gather_cell(q, lam, kap, St, sb, jr, ca + mt, la + mt, h_dry, tracer, R, r0)
+    else:
+        _ghost(R, r0, la + mt)
+
+
+@njit(inline="always", **_JIT)
+def _store_k(R, K, r0, k0, c, k, gz, h_dry):
+    h = R[_u(r0 + R_H * W + c)]
+    lm = R[_u(r0 + R_LAM * W + c)]
+    kg = ((1.0 - lm) * k + lm) * gz
+    hw = h if h > h_dry else 0.0
+    K[_u(k0 + K_K * W + c)] = k
+    K[_u(k0 + K_KG * W + c)] = kg
+    K[_u(k0 + K_C * W + c)] = math.sqrt(kg * hw)
+    K[_u(k0 + K_P * W + c)] = 0.5 * kg * hw * hw
+
+
+@njit(**_JIT)
+def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass, mode, h_dry, strain_k,
+                      dt_prev):
+    """k_ap and what HLLC needs of each cell (``kg, c, P``) of the box columns of row ``jr`` (ring slot ``s``;
+    ``sS``/``sN`` hold the rows below and above) into ``K[_u(ks)]``, as :func:`solver.sweep.cell_coefficients`.
+    Ghost columns get the fixed k (they are dry or walls, where it only ever multiplies a zero depth)."""
+    kfix = k_act if mode == MODE_ACTIVE else (k_pass if mode == MODE_PASSIVE else 1.0)
+    switching = mode == MODE_SWITCHING
+    k0 = ks * NK * W
+    if jr < 0 or jr >= ny:
+        for c in range(la - 1, la + mt + 1):
+            K[_u(k0 + K_K * W + c)] = 1.0
+            K[_u(k0 + K_KG * W + c)] = 0.0
+            K[_u(k0 + K_C * W + c)] = 0.0
+            K[_u(k0 + K_P * W + c)] = 0.0
+        return
+    r0 = s * NRING * W
+    rS = sS * NRING * W
+    rN = sN * NRING * W
+    sb = _srow(t, ny, jr)
+    for kk in range(mt):
+        c = la + kk
+        h = R[_u(r0 + R_H * W + c)]
+        u = R[_u(r0 + R_U * W + c)]
+        v = R[_u(r0 + R_V * W + c)]
+        e = c + 1
+        w = c - 1
+        ue = R[_u(r0 + R_U * W + e)] if (R[_u(r0 + R_WALL * W + e)] == 0.0 and R[_u(r0 + R_H * W + e)] > h_dry) else u
+        uw = R[_u(r0 + R_U * W + w)] if (R[_u(r0 + R_WALL * W + w)] == 0.0 and R[_u(r0 + R_H * W + w)] > h_dry) else u
+        vn = R[_u(rN + R_V * W + c)] if (R[_u(rN + R_WALL * W + c)] == 0.0 and R[_u(rN + R_H * W + c)] > h_dry) else v
+        vs = R[_u(rS + R_V * W + c)] if (R[_u(rS + R_WALL * W + c)] == 0.0 and R[_u(rS + R_H * W + c)] > h_dry) else v
+        div = (ue - uw) + (vn - vs)
+        tol = R[_u(r0 + R_BAND * W + c)]
+        k = k_act if div > tol else (k_pass if div < -tol else 1.0)
+        if strain_k > 0.0:
+            rate = abs((ue - uw) * St[_u(sb + S_IDX * W + c)] + (vn - vs) * St[_u(sb + S_IDY * W + c)])
+            k = k + (R[_u(r0 + R_KAP * W + c)] - k) * math.exp(-rate * dt_prev / strain_k)
+        k = k if (switching and h > h_dry and (u != 0.0 or v != 0.0)) else kfix
+        _store_k(R, K, r0, k0, c, k, St[_u(sb + S_GZ * W + c)], h_dry)
+    _store_k(R, K, r0, k0, la - 1, kfix, St[_u(sb + S_GZ * W + la - 1)], h_dry)
+    _store_k(R, K, r0, k0, la + mt, kfix, St[_u(sb + S_GZ * W + la + mt)], h_dry)
+
+
+@njit(**_JIT)
+def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, n, h_dry, Y):
+    """Vector pass over n faces: face k lies between column ``c0 + k`` of the ring slot at offset ``rl`` (its
+    coefficients at ``kl``, static row ``sbL``) and column ``c0 + k + d`` of the slot at ``rr`` (``kr``,
+    ``sbR``); ``un``/``ut`` are the offsets of the normal and tangential velocity rows, ``lenf`` that of the
+    right cell's face length.  Fluxes go to column ``c0 + k`` of Y.  As :func:`solver.sweep._fast_faces`."""
+    for k in range(n):
+        a = c0 + k
+        b = a + d
+        uL = R[_u(rl + un + a)]
+        vL = R[_u(rl + ut + a)]
+        uR = R[_u(rr + un + b)]
+        vR = R[_u(rr + ut + b)]
+        fh, fn, ft, fl, sp = hllc_select(R[_u(rl + R_H * W + a)], uL, vL, R[_u(rl + R_LAM * W + a)], K[_u(kl + K_KG * W + a)],
+                                         K[_u(kl + K_C * W + a)], K[_u(kl + K_P * W + a)], R[_u(rl + R_IH * W + a)],
+                                         R[_u(rr + R_H * W + b)], uR, vR, R[_u(rr + R_LAM * W + b)], K[_u(kr + K_KG * W + b)],
+                                         K[_u(kr + K_C * W + b)], K[_u(kr + K_P * W + b)], R[_u(rr + R_IH * W + b)], h_dry)
+        Y[_u(FH * W + a)] = fh
+        Y[_u(FN * W + a)] = fn
+        Y[_u(FT * W + a)] = ft
+        Y[_u(FL * W + a)] = fl
+        Y[_u(FJ * W + a)] = 0.0
+        ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) and not (
+            uL == 0.0 and vL == 0.0 and uR == 0.0 and vR == 0.0)
+        wgt = St[_u(sbR + lenf + b)] * max(St[_u(sbL + S_INVA * W + a)], St[_u(sbR + S_INVA * W + b)])
+        Y[_u(FS * W + a)] = sp * wgt if ordinary else 0.0
+        Y[_u(FX * W + a)] = 0.0 if ordinary else 1.0
+
+
+@njit(**_JIT)
+def _fix_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n, open_lo, open_hi,
+               whole_row, tanphi, h_dry, Y):
+    """Scalar pass over the faces the vector pass left (walls, edges, faces between cells at rest), with
+    :func:`solver.sweep._face_scalar` (first order).  ``open_lo``/``open_hi``: the lower / upper domain edge is
+    open; it lies at face 0 / face n-1 (x faces) or at every face (``whole_row``, y faces).  ``distf``, ``gf``:
+    offsets of the face distance and of the gravity along the face normal."""
+    for k in range(n):
+        a = c0 + k
+        if Y[_u(FX * W + a)] == 0.0:
+            continue
+        b = a + d
+        inL = R[_u(rl + R_WALL * W + a)] == 0.0
+        inR = R[_u(rr + R_WALL * W + b)] == 0.0
+        if not inL and not inR:
+            for f in range(NF):
+                Y[_u(f * W + a)] = 0.0
+            continue
+        hL, unL, utL, lamL = R[_u(rl + R_H * W + a)], R[_u(rl + un + a)], R[_u(rl + ut + a)], R[_u(rl + R_LAM * W + a)]
+        hR, unR, utR, lamR = R[_u(rr + R_H * W + b)], R[_u(rr + un + b)], R[_u(rr + ut + b)], R[_u(rr + R_LAM * W + b)]
+        kgL = K[_u(kl + K_KG * W + a)]
+        kgR = K[_u(kr + K_KG * W + b)]
+        muL = (1.0 - lamL) * tanphi * St[_u(sbL + S_GZ * W + a)]
+        muR = (1.0 - lamR) * tanphi * St[_u(sbR + S_GZ * W + b)]
+        wgt = max(St[_u(sbL + S_INVA * W + a)] if inL else 0.0, St[_u(sbR + S_INVA * W + b)] if inR else 0.0)
+        wgt *= St[_u(sbR + lenf + b)]
+        fh, fn, ft, fl, fj, sp, hold = _face_scalar(
+            inL, hL, unL, utL, lamL, kgL, St[_u(sbL + gf + a)], muL, hL, unL, utL,
+            inR, hR, unR, utR, lamR, kgR, St[_u(sbR + gf + b)], muR, hR, unR, utR,
+            St[_u(sbR + distf + b)], open_lo and (whole_row or k == 0), open_hi and (whole_row or k == n - 1),
+            False, False, False, h_dry)
+        Y[_u(FH * W + a)] = fh
+        Y[_u(FN * W + a)] = fn
+        Y[_u(FT * W + a)] = ft
+        Y[_u(FL * W + a)] = fl
+        Y[_u(FJ * W + a)] = fj
+        Y[_u(FS * W + a)] = sp * wgt
+
+
+@njit(**_JIT)
+def _y_faces(R, K, St, t, ny, jf, la, mt, open_lo, open_hi, tanphi, h_dry, G, g):
+    """Fluxes through the y faces ``jf`` (between grid rows jf-1 and jf) of the box columns into ``G`` at
+    offset ``g``; returns their largest ``|S| L/A``."""
+    rl = ((jf - 1) % 4) * NRING * W
+    rr = (jf % 4) * NRING * W
+    kl = ((jf - 1) % 2) * NK * W
+    kr = (jf % 2) * NK * W
+    sbL = _srow(t, ny, jf - 1)
+    sbR = _srow(t, ny, jf)
+    Gf = G[g:g + NF * W]
+    _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, R_V * W, R_U * W, S_LENS * W, la, 0, mt, h_dry, Gf)
+    _fix_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, R_V * W, R_U * W, S_LENS * W, S_DISTS * W, S_GY * W, la, 0, mt,
+               jf == 0 and open_lo, jf == ny and open_hi, True, tanphi, h_dry, Gf)
+    return _row_max(Gf[FS * W + la:FS * W + la + mt])
+
+
+@njit(**_JIT)
+def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tanphi, sin_phi_int, visc, h_dry,
+                h_tol, do_y, curvature, transverse, tracer, O):
+    """First-order update of the box cells of one row with sources, as :func:`solver.sweep.update` with
+    ``a = 0``, into ``O`` rows 0-3 (h, hu, hv, h lambda) and the clipped volume into row 4.  Written with
+    selects: a wall keeps its state, a dry cell loses its momentum.  ``gS``/``gN``: offsets in G of the south
+    and north y faces; ``sb``/``sbN``: static rows of this row and the one above."""
+    r0 = sC * NRING * W
+    rS = sS * NRING * W
+    rN = sN * NRING * W
+    k0 = ks * NK * W
+    for kk in range(mt):
+        c = la + kk
+        w = c - 1
+        e = c + 1
+        inva = St[_u(sb + S_INVA * W + c)]
+        Lw = St[_u(sb + S_LENW * W + c)]
+        Le = St[_u(sb + S_LENW * W + e)]
+        hs = R[_u(r0 + R_H * W + c)]
+        Ps = 0.5 * K[_u(k0 + K_KG * W + c)] * hs * hs
+        dh = Le * Y[_u(FH * W + c)] - Lw * Y[_u(FH * W + w)]
+        dmu = Le * Y[_u(FN * W + c)] - Lw * (Y[_u(FN * W + w)] + Y[_u(FJ * W + w)]) - Ps * (Le - Lw)
+        dmv = Le * Y[_u(FT * W + c)] - Lw * Y[_u(FT * W + w)]
+        dl = 0.0
+        if tracer:
+            dl = Le * Y[_u(FL * W + c)] - Lw * Y[_u(FL * W + w)]
+        if do_y:
+            Ls = St[_u(sb + S_LENS * W + c)]
+            Ln = St[_u(sbN + S_LENS * W + c)]
+            dh += Ln * G[_u(gN + FH * W + c)] - Ls * G[_u(gS + FH * W + c)]
+            dmv += Ln * G[_u(gN + FN * W + c)] - Ls * (G[_u(gS + FN * W + c)] + G[_u(gS + FJ * W + c)]) - Ps * (Ln - Ls)
+            dmu += Ln * G[_u(gN + FT * W + c)] - Ls * G[_u(gS + FT * W + c)]
+            if tracer:
+                dl += Ln * G[_u(gN + FL * W + c)] - Ls * G[_u(gS + FL * W + c)]
+        cdt = dt * inva
+        h = hs - cdt * dh
+        mu_ = R[_u(r0 + R_HU * W + c)] - cdt * dmu
+        mv_ = R[_u(r0 + R_HV * W + c)] - cdt * dmv
+        hl = 0.0
+        if tracer:
+            hl = R[_u(r0 + R_HL * W + c)] - cdt * dl
+        clip = h < 0.0 and h > -h_tol
+        clipped = -h * St[_u(sb + S_AREA * W + c)] if clip else 0.0
+        h = 0.0 if clip else h
+        hl = 0.0 if clip else hl
+        mu_ += dt * St[_u(sb + S_GX * W + c)] * h
+        mv_ += dt * St[_u(sb + S_GY * W + c)] * h
+        lm = R[_u(r0 + R_LAM * W + c)]
+        if transverse:
+            # transverse shear from central (or, at walls and edges, one-sided) differences, as the passes do
+            sfac = dt * sin_phi_int * K[_u(k0 + K_K * W + c)] * h
+            pc = R[_u(r0 + R_STRESS * W + c)]
+            uc = R[_u(r0 + R_U * W + c)]
+            vc = R[_u(r0 + R_V * W + c)]
+            band = R[_u(r0 + R_BAND * W + c)]
+            if do_y:
+                fN = R[_u(rN + R_WALL * W + c)] == 0.0
+                fS = R[_u(rS + R_WALL * W + c)] == 0.0
+                pn = R[_u(rN + R_STRESS * W + c)] if fN else pc
+                un = R[_u(rN + R_U * W + c)] if fN else uc
+                ps = R[_u(rS + R_STRESS * W + c)] if fS else pc
+                us = R[_u(rS + R_U * W + c)] if fS else uc
+                grad = abs(pn - ps) * St[_u(sb + S_IDY * W + c)]
+                mu_ = _resist(mu_, sfac * grad if abs(un - us) > band else 0.0)
+            fE = R[_u(r0 + R_WALL * W + e)] == 0.0
+            fW = R[_u(r0 + R_WALL * W + w)] == 0.0
+            pe = R[_u(r0 + R_STRESS * W + e)] if fE else pc
+            ve = R[_u(r0 + R_V * W + e)] if fE else vc
+            pw = R[_u(r0 + R_STRESS * W + w)] if fW else pc
+            vw = R[_u(r0 + R_V * W + w)] if fW else vc
+            grad = abs(pe - pw) * St[_u(sb + S_IDX * W + c)]
+            mv_ = _resist(mv_, sfac * grad if abs(ve - vw) > band else 0.0)
+        mm = math.sqrt(mu_ * mu_ + mv_ * mv_)
+        load = St[_u(sb + S_GZ * W + c)]
+        if curvature:
+            hh = h if h > h_dry else 1.0
+            u = mu_ / hh
+            v = mv_ / hh
+            load += max(0.0, St[_u(sb + S_CXX * W + c)] * u * u + St[_u(sb + S_CYY * W + c)] * v * v)
+        res = (1.0 - lm) * load * h * tanphi
+        if visc > 0.0:
+            hh = h if h > h_dry else 1.0
+            res += visc * mm / (hh * hh)
+        mnew = mm - dt * res
+        r = mnew / (mm if mm > 0.0 else 1.0)
+        moving = mm > 0.0
+        mu_ = (mu_ * r if mnew > 0.0 else 0.0) if moving else mu_
+        mv_ = (mv_ * r if mnew > 0.0 else 0.0) if moving else mv_
+        wet = h > h_dry
+        wall = R[_u(r0 + R_WALL * W + c)] != 0.0
+        O[_u(c)] = hs if wall else h
+        O[_u(W + c)] = R[_u(r0 + R_HU * W + c)] if wall else (mu_ if wet else 0.0)
+        O[_u(2 * W + c)] = R[_u(r0 + R_HV * W + c)] if wall else (mv_ if wet else 0.0)
+        O[_u(3 * W + c)] = R[_u(r0 + R_HL * W + c)] if wall else hl
+        O[_u(4 * W + c)] = 0.0 if wall else clipped
+
+
+@njit(fastmath={"nnan", "nsz", "reassoc"}, **_JIT)
+def _row_stats(O, R, sC, St, sb, la, mt, ca, out):
+    """Statistics of one updated row, as :func:`solver.sweep.update` writes them (into ``out``): least depth,
+    any momentum, any depth changed, kinetic energy per unit density, first and last column with mass, clipped
+    volume.  Reductions only, which fastmath lets vectorise (the order of the sums differs from the passes')."""
+    r0 = sC * NRING * W
+    hmin = np.inf
+    moving = False
+    changed = False
+    ke = 0.0
+    ilo = np.int64(1) << 62
+    ihi = np.int64(-1)
+    clipped = 0.0
+    for kk in range(mt):
+        c = la + kk
+        h = O[_u(c)]
+        mu_ = O[_u(W + c)]
+        mv_ = O[_u(2 * W + c)]
+        hmin = min(hmin, h)
+        mov = mu_ != 0.0 or mv_ != 0.0
+        moving = moving or mov
+        changed = changed or h != R[_u(r0 + R_H * W + c)]
+        hh = h if mov else 1.0
+        ke += 0.5 * (mu_ * mu_ + mv_ * mv_) / hh * St[_u(sb + S_AREA * W + c)] if mov else 0.0
+        wetc = h > 0.0
+        ilo = min(ilo, np.int64(kk) if wetc else ilo)
+        ihi = max(ihi, np.int64(kk) if wetc else ihi)
+        clipped += O[_u(4 * W + c)]
+    out[ST_HMIN] = hmin
+    out[ST_MOVING] = moving
+    out[ST_CHANGED] = changed
+    out[ST_KE] = ke
+    out[ST_ILO] = ca + ilo if ihi >= 0 else 1 << 62
+    out[ST_IHI] = ca + ihi if ihi >= 0 else -1
+    out[ST_CLIPPED] = clipped
+
+
+@njit(**_JIT)
+def _edge_dot(St, sb, la, mt, G, g):
+    s = 0.0
+    for kk in range(mt):
+        s += St[_u(sb + S_LENS * W + la + kk)] * G[_u(g + FH * W + la + kk)]
+    return s
+
+
+@njit(**_JIT)
+def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k_pass, mode, tanphi, sin_phi_int,
+                visc, h_dry, h_tol, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse,
+                tracer, strain_k, dt_prev, dt, stats_t, rate_y_t):
+    """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row)."""
+    ny, nx = q.shape[1], q.shape[2]
+    la = ca - t * TW + 1
+    R = np.empty(4 * NRING * W)
+    K = np.empty(2 * NK * W)
+    Y = np.empty(NF * W)
+    G = np.zeros(2 * NF * W)
+    O = np.empty(5 * W)
+    for jr in range(ja - 2, ja + 2):
+        _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, tracer, R, jr % 4)
+    for jr in range(ja - 1, ja + 1):
+        _coefficients_row(R, K, St, t, ny, jr % 4, (jr - 1) % 4, (jr + 1) % 4, jr % 2, jr, la, mt, k_act,
+                          k_pass, mode, h_dry, strain_k, dt_prev)
+    if do_y:
+        r = _y_faces(R, K, St, t, ny, ja, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G, (ja % 2) * NF * W)
+        if first:
+            rate_y_t[t, ja] = r
+    x_lo = ca == 0 and open_x_lo
+    x_hi = ca + mt == nx and open_x_hi
+    for j in range(ja, jb):
+        _gather_row(q, lam, kap, St, t, j + 2, ca, la, mt, h_dry, tracer, R, (j + 2) % 4)
+        _coefficients_row(R, K, St, t, ny, (j + 1) % 4, j % 4, (j + 2) % 4, (j + 1) % 2, j + 1, la, mt, k_act,
+                          k_pass, mode, h_dry, strain_k, dt_prev)
+        gS = (j % 2) * NF * W
+        gN = ((j + 1) % 2) * NF * W
+        if do_y:
+            rate_y_t[t, j + 1] = _y_faces(R, K, St, t, ny, j + 1, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G,
+                                          gN)
+        sC = j % 4
+        kC = j % 2
+        r0 = sC * NRING * W
+        k0 = kC * NK * W
+        sb = _srow(t, ny, j)
+        _faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, la - 1, 1, mt + 1, h_dry, Y)
+        _fix_faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, la - 1, 1,
+                   mt + 1, x_lo, x_hi, False, tanphi, h_dry, Y)
+        st = stats_t[t, j]
+        st[ST_RATE_X] = _row_max(Y[FS * W + la - 1:FS * W + la + mt])
+        _update_row(R, K, St, Y, G, gS, gN, (j - 1) % 4, sC, (j + 1) % 4, kC, sb, _srow(t, ny, j + 1), la, mt, dt,
+                    tanphi, sin_phi_int, visc, h_dry, h_tol, do_y, curvature, transverse, tracer, O)
+        _row_stats(O, R, sC, St, sb, la, mt, ca, st)
+        out = 0.0
+        if x_lo:
+            out -= St[_u(sb + S_LENW * W + la)] * Y[_u(FH * W + la - 1)]
+        if x_hi:
+            out += St[_u(sb + S_LENW * W + la + mt)] * Y[_u(FH * W + la + mt - 1)]
+        if do_y and j == 0 and open_y_lo:
+            out -= _edge_dot(St, sb, la, mt, G, gS)
+        if do_y and j == ny - 1 and open_y_hi:
+            out += _edge_dot(St, _srow(t, ny, ny), la, mt, G, gN)
+        st[ST_OUT] = out
+        for f in range(4 if tracer else 3):
+            for kk in range(mt):
+                qn[f, j, _u(ca + kk)] = O[_u(f * W + la + kk)]
+        if strain_k > 0.0:
+            for kk in range(mt):
+                kap_out[j, _u(ca + kk)] = K[_u(k0 + K_K * W + la + kk)]
+
+
+@njit(parallel=True, **_JIT)
+def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, h_dry, h_tol,
+              open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse, tracer, strain_k, dt_prev,
+              dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y):
+    """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
+
+    The box is cut into strips of TW columns and each strip into ``nthreads`` blocks of rows, one task each.
+    Writes the per-row statistics (``ST_*`` of :mod:`solver.sweep` plus ``ST_OUT`` and ``ST_RATE_X``, reduced
+    over the strips into ``stats``) and the per-y-face ``max |S| L/A`` into ``rate_y[j0 .. j1]``; with
+    ``strain_k > 0`` the new k into ``kap_out``.  ``dt = 0`` computes only the rates (and ``qn = q``)."""
+    nrows = j1 - j0
+    t0 = i0 // TW
+    nt = (i1 - 1) // TW + 1 - t0
+    nchunk = max(1, min(nthreads, nrows))
+    per = (nrows + nchunk - 1) // nchunk
+    for task in prange(nt * nchunk):
+        t = t0 + task // nchunk
+        ch = task % nchunk
+        ca = max(i0, t * TW)
+        cb = min(i1, (t + 1) * TW)
+        ja = j0 + ch * per
+        jb = min(j1, ja + per)
+        if ja < jb:
+            _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, cb - ca, ja, jb, ch == 0, k_act, k_pass, mode, tanphi,
+                        sin_phi_int, visc, h_dry, h_tol, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
+                        curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t)
+    _reduce_strips(stats_t, rate_y_t, t0, t0 + nt, j0, j1, do_y, stats, rate_y)
+
+
+@njit(**_JIT)
+def _reduce_strips(stats_t, rate_y_t, ta, tb, j0, j1, do_y, stats, rate_y):
+    """Per-row statistics of the whole box from those of its strips."""
+    for j in range(j0, j1):
+        a = stats_t[ta, j]
+        s = stats[j]
+        for k in range(NSTAT_ROW):
+            s[k] = a[k]
+        for t in range(ta + 1, tb):
+            b = stats_t[t, j]
+            s[ST_HMIN] = min(s[ST_HMIN], b[ST_HMIN])
+            s[ST_MOVING] = max(s[ST_MOVING], b[ST_MOVING])
+            s[ST_CHANGED] = max(s[ST_CHANGED], b[ST_CHANGED])
+            s[ST_KE] += b[ST_KE]
+            s[ST_ILO] = min(s[ST_ILO], b[ST_ILO])
+            s[ST_IHI] = max(s[ST_IHI], b[ST_IHI])
+            s[ST_CLIPPED] += b[ST_CLIPPED]
+            s[ST_OUT] += b[ST_OUT]
+            s[ST_RATE_X] = max(s[ST_RATE_X], b[ST_RATE_X])
+    if do_y:
+        for f in range(j0, j1 + 1):
+            m = rate_y_t[ta, f]
+            for t in range(ta + 1, tb):
+                m = max(m, rate_y_t[t, f])
+            rate_y[f] = m
