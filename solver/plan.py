@@ -13,9 +13,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .material import Material
+from .row_sweep import NSTAT_ROW, n_strips, pack_static
 from .scene import Scene
 from .state import HU, HV, H, NFLUX, NPRIM, NSTATE
-from .row_sweep import NSTAT_ROW, n_strips, pack_static
 from .sweep import MODE_ACTIVE, MODE_ISOTROPIC, MODE_PASSIVE, MODE_SWITCHING, ST_IHI, ST_ILO
 
 _MODES = {"switching": MODE_SWITCHING, "active": MODE_ACTIVE, "passive": MODE_PASSIVE,

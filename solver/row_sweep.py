@@ -45,7 +45,7 @@ from .sweep import (DIV_TOL, MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NF, NSTA
                     ST_HMIN, ST_IHI, ST_ILO, ST_KE, ST_MOVING, _face_scalar, _resist, _row_max)
 
 TW = 256        # columns per strip
-W = 264         # stride of a scratch or static row: TW cells and two ghosts, padded to a multiple of 8
+W = 264         # stride of a scratch or static row: TW cells and two ghosts on each side, padded to 8
 
 # static fields of a strip row: LENW/DISTW belong to a cell's west face (x face i), LENS/DISTS to its south face
 # (y face j); IDX/IDY are 1 / (the bed distance between its two x / y neighbours), AREA = 1/INVA
@@ -76,32 +76,33 @@ def n_strips(nx: int) -> int:
 
 
 def pack_static(aux: np.ndarray, fx: np.ndarray, fy: np.ndarray, wall: np.ndarray) -> np.ndarray:
-    """The static fields of every cell, flat, strip by strip: field f of local column c (0 and TW + 1 are the
-    ghosts, grid column ``t TW - 1 + c``) of grid row j in strip t lies at
+    """The static fields of every cell, flat, strip by strip: field f of local column c (grid column
+    ``t TW - 2 + c``; 0, 1, TW + 2 and TW + 3 are the ghosts) of grid row j in strip t lies at
     ``((t (ny + 2) + j + 1) NSTATIC + f) W + c``.
 
     Ghost cells outside the grid are walls with zero gravity and area; the ghost column east of the grid carries
     the lengths of the last x faces (``fx[:, :, nx]``) and the ghost row north of it those of the last y faces.
     """
     ny, nx = wall.shape
-    S = np.zeros((ny + 2, NSTATIC, nx + 2))
+    S = np.zeros((ny + 2, NSTATIC, nx + 4))        # cell (j, i) at S[j + 1, :, i + 2]
+    rows, cols = slice(1, -1), slice(2, -2)
     for k, src in ((S_GX, aux[GX]), (S_GY, aux[GY]), (S_GZ, aux[GZ]), (S_CXX, aux[CXX]), (S_CYY, aux[CYY]),
                    (S_INVA, aux[INVA])):
-        S[1:-1, k, 1:-1] = src
+        S[rows, k, cols] = src
     S[:, S_WALL, :] = 1.0
-    S[1:-1, S_WALL, 1:-1] = wall != 0
-    S[1:-1, S_LENW, 1:] = fx[LEN]
-    S[1:-1, S_DISTW, 1:] = fx[DIST]
-    S[1:, S_LENS, 1:-1] = fy[LEN]
-    S[1:, S_DISTS, 1:-1] = fy[DIST]
-    S[1:-1, S_IDX, 1:-1] = 1.0 / (fx[DIST, :, :-1] + fx[DIST, :, 1:])
-    S[1:-1, S_IDY, 1:-1] = 1.0 / (fy[DIST, :-1, :] + fy[DIST, 1:, :])
-    S[1:-1, S_AREA, 1:-1] = 1.0 / aux[INVA]
+    S[rows, S_WALL, cols] = wall != 0
+    S[rows, S_LENW, 2:-1] = fx[LEN]
+    S[rows, S_DISTW, 2:-1] = fx[DIST]
+    S[1:, S_LENS, cols] = fy[LEN]
+    S[1:, S_DISTS, cols] = fy[DIST]
+    S[rows, S_IDX, cols] = 1.0 / (fx[DIST, :, :-1] + fx[DIST, :, 1:])
+    S[rows, S_IDY, cols] = 1.0 / (fy[DIST, :-1, :] + fy[DIST, 1:, :])
+    S[rows, S_AREA, cols] = 1.0 / aux[INVA]
     nt = n_strips(nx)
     St = np.zeros((nt, ny + 2, NSTATIC, W))
     St[:, :, S_WALL, :] = 1.0
     for t in range(nt):
-        c1 = min(TW + 2, nx + 2 - t * TW)
+        c1 = min(TW + 4, nx + 4 - t * TW)
         St[t, :, :, :c1] = S[:, :, t * TW:t * TW + c1]
     return St.reshape(-1)
 
@@ -151,24 +152,21 @@ def _ghost(R, r0, c):
 @njit(**_JIT)
 def _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, tracer, R, s):
     """Primitives of grid row ``jr`` (a wall row if outside the grid), columns ca .. ca+mt-1 (local la ..) and the
-    two ghosts beside them, into ring slot ``s``."""
+    two ghost columns on either side (the next strip's cells, or walls outside the grid), into ring slot ``s``."""
     ny, nx = q.shape[1], q.shape[2]
     r0 = s * NRING * W
     if jr < 0 or jr >= ny:
-        for c in range(la - 1, la + mt + 1):
+        for c in range(la - 2, la + mt + 2):
             _ghost(R, r0, c)
         return
     sb = _srow(t, ny, jr)
     for k in range(mt):
         _gather_cell(q, lam, kap, St, sb, jr, ca + k, la + k, h_dry, tracer, R, r0)
-    if ca >= 1:
-        _gather_cell(q, lam, kap, St, sb, jr, ca - 1, la - 1, h_dry, tracer, R, r0)
-    else:
-        _ghost(R, r0, la - 1)
-    if ca + mt < nx:
-        _gather_cell(q, lam, kap, St, sb, jr, ca + mt, la + mt, h_dry, tracer, R, r0)
-    else:
-        _ghost(R, r0, la + mt)
+    for d in (-2, -1, mt, mt + 1):
+        if 0 <= ca + d < nx:
+            _gather_cell(q, lam, kap, St, sb, jr, ca + d, la + d, h_dry, tracer, R, r0)
+        else:
+            _ghost(R, r0, la + d)
 
 
 @njit(inline="always", **_JIT)
@@ -187,13 +185,14 @@ def _store_k(R, K, r0, k0, c, k, gz, h_dry):
 def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass, mode, h_dry, strain_k,
                       dt_prev):
     """k_ap and what HLLC needs of each cell (``kg, c, P``) of the box columns of row ``jr`` (ring slot ``s``;
-    ``sS``/``sN`` hold the rows below and above) into ``K[_u(ks)]``, as :func:`solver.sweep.cell_coefficients`.
-    Ghost columns get the fixed k (they are dry or walls, where it only ever multiplies a zero depth)."""
+    ``sS``/``sN`` hold the rows below and above) into ``K[ks]``, as :func:`solver.sweep.cell_coefficients`,
+    and of the first ghost column on either side, which the faces at the strip's edges need; the outer ghosts
+    get the fixed k (never used)."""
     kfix = k_act if mode == MODE_ACTIVE else (k_pass if mode == MODE_PASSIVE else 1.0)
     switching = mode == MODE_SWITCHING
     k0 = ks * NK * W
     if jr < 0 or jr >= ny:
-        for c in range(la - 1, la + mt + 1):
+        for c in range(la - 2, la + mt + 2):
             K[_u(k0 + K_K * W + c)] = 1.0
             K[_u(k0 + K_KG * W + c)] = 0.0
             K[_u(k0 + K_C * W + c)] = 0.0
@@ -203,8 +202,8 @@ def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass,
     rS = sS * NRING * W
     rN = sN * NRING * W
     sb = _srow(t, ny, jr)
-    for kk in range(mt):
-        c = la + kk
+    for kk in range(mt + 2):
+        c = la - 1 + kk
         h = R[_u(r0 + R_H * W + c)]
         u = R[_u(r0 + R_U * W + c)]
         v = R[_u(r0 + R_V * W + c)]
@@ -222,8 +221,8 @@ def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass,
             k = k + (R[_u(r0 + R_KAP * W + c)] - k) * math.exp(-rate * dt_prev / strain_k)
         k = k if (switching and h > h_dry and (u != 0.0 or v != 0.0)) else kfix
         _store_k(R, K, r0, k0, c, k, St[_u(sb + S_GZ * W + c)], h_dry)
-    _store_k(R, K, r0, k0, la - 1, kfix, St[_u(sb + S_GZ * W + la - 1)], h_dry)
-    _store_k(R, K, r0, k0, la + mt, kfix, St[_u(sb + S_GZ * W + la + mt)], h_dry)
+    _store_k(R, K, r0, k0, la - 2, kfix, St[_u(sb + S_GZ * W + la - 2)], h_dry)
+    _store_k(R, K, r0, k0, la + mt + 1, kfix, St[_u(sb + S_GZ * W + la + mt + 1)], h_dry)
 
 
 @njit(**_JIT)
@@ -281,7 +280,7 @@ def _fix_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, 
         muR = (1.0 - lamR) * tanphi * St[_u(sbR + S_GZ * W + b)]
         wgt = max(St[_u(sbL + S_INVA * W + a)] if inL else 0.0, St[_u(sbR + S_INVA * W + b)] if inR else 0.0)
         wgt *= St[_u(sbR + lenf + b)]
-        fh, fn, ft, fl, fj, sp, hold = _face_scalar(
+        fh, fn, ft, fl, fj, sp, _ = _face_scalar(
             inL, hL, unL, utL, lamL, kgL, St[_u(sbL + gf + a)], muL, hL, unL, utL,
             inR, hR, unR, utR, lamR, kgR, St[_u(sbR + gf + b)], muR, hR, unR, utR,
             St[_u(sbR + distf + b)], open_lo and (whole_row or k == 0), open_hi and (whole_row or k == n - 1),
@@ -412,14 +411,13 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
 def _row_stats(O, R, sC, St, sb, la, mt, ca, out):
     """Statistics of one updated row, as :func:`solver.sweep.update` writes them (into ``out``): least depth,
     any momentum, any depth changed, kinetic energy per unit density, first and last column with mass, clipped
-    volume.  Reductions only, which fastmath lets vectorise (the order of the sums differs from the passes')."""
+    volume.  One loop of sums and minima, which fastmath lets vectorise (the order of the sums differs from the
+    passes'), and two scans from the ends for the columns with mass."""
     r0 = sC * NRING * W
     hmin = np.inf
-    moving = False
-    changed = False
+    moving = 0.0
+    changed = 0.0
     ke = 0.0
-    ilo = np.int64(1) << 62
-    ihi = np.int64(-1)
     clipped = 0.0
     for kk in range(mt):
         c = la + kk
@@ -428,20 +426,22 @@ def _row_stats(O, R, sC, St, sb, la, mt, ca, out):
         mv_ = O[_u(2 * W + c)]
         hmin = min(hmin, h)
         mov = mu_ != 0.0 or mv_ != 0.0
-        moving = moving or mov
-        changed = changed or h != R[_u(r0 + R_H * W + c)]
-        hh = h if mov else 1.0
-        ke += 0.5 * (mu_ * mu_ + mv_ * mv_) / hh * St[_u(sb + S_AREA * W + c)] if mov else 0.0
-        wetc = h > 0.0
-        ilo = min(ilo, np.int64(kk) if wetc else ilo)
-        ihi = max(ihi, np.int64(kk) if wetc else ihi)
+        moving += 1.0 if mov else 0.0
+        changed += 1.0 if h != R[_u(r0 + R_H * W + c)] else 0.0
+        ke += 0.5 * (mu_ * mu_ + mv_ * mv_) / (h if mov else 1.0) * St[_u(sb + S_AREA * W + c)] if mov else 0.0
         clipped += O[_u(4 * W + c)]
+    ilo = 0
+    while ilo < mt and not O[_u(la + ilo)] > 0.0:
+        ilo += 1
+    ihi = mt - 1
+    while ihi >= ilo and not O[_u(la + ihi)] > 0.0:
+        ihi -= 1
     out[ST_HMIN] = hmin
-    out[ST_MOVING] = moving
-    out[ST_CHANGED] = changed
+    out[ST_MOVING] = moving > 0.0
+    out[ST_CHANGED] = changed > 0.0
     out[ST_KE] = ke
-    out[ST_ILO] = ca + ilo if ihi >= 0 else 1 << 62
-    out[ST_IHI] = ca + ihi if ihi >= 0 else -1
+    out[ST_ILO] = ca + ilo if ilo < mt else 1 << 62
+    out[ST_IHI] = ca + ihi if ilo < mt else -1
     out[ST_CLIPPED] = clipped
 
 
@@ -459,7 +459,7 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
                 tracer, strain_k, dt_prev, dt, stats_t, rate_y_t):
     """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row)."""
     ny, nx = q.shape[1], q.shape[2]
-    la = ca - t * TW + 1
+    la = ca - t * TW + 2
     R = np.empty(4 * NRING * W)
     K = np.empty(2 * NK * W)
     Y = np.empty(NF * W)

@@ -1,13 +1,20 @@
 """The time loop: adaptive steps over the active box, stop rules, and what a run hands back.
 
 The loop owns the clock and the bookkeeping only; every number on the grid is computed by the kernels of
-:mod:`solver.sweep`.  Time step (``physics.md`` sec. 6): after the fluxes of a step are known,
+:mod:`solver.row_sweep` (first order) and :mod:`solver.sweep` (second order).  Time step (``physics.md``
+sec. 6): with ``rate = max_faces( |S| L/A )_x + max_faces( |S| L/A )_y`` of the state a step starts from,
 
-    dt = cfl / max_faces( |S| L/A )_x + max_faces( |S| L/A )_y
+    dt = cfl / rate
 
 which is the paper's ``max(|v| + c) dt / dx = cfl`` on a 1-D grid and, in 2-D, the sum over the two directions
-that keeps the unsplit first-order update positive.  A step whose update would still make a depth negative (it
-takes a wave-speed estimate that is too low) is rejected and retried with half the time step.
+that keeps the unsplit first-order update positive.  Second order computes the fluxes first and takes exactly
+that dt.  First order computes fluxes and update in one sweep, so it takes dt from the rate of the previous
+step's state and gets this step's rate back from the sweep: a step whose own Courant number ``dt rate`` came out
+above ``CFL_MAX = 1`` is redone at ``cfl / rate`` (Clawpack's ``cfl_desired`` / ``cfl_max`` policy), so every
+accepted step satisfies the positivity bound and most run at a Courant number near ``cfl``
+(``Result.cfl_retries`` counts the redone steps; an accelerating flow needs a few).  A step whose update would
+still make a depth negative (it takes a wave-speed estimate that is too low) is rejected and retried with half
+the time step.
 """
 
 from __future__ import annotations
@@ -22,9 +29,9 @@ import numpy as np
 from .material import Material
 from .plan import Plan, active_box, box_after_step, make_plan
 from .pore_pressure import PorePressure, record_rest, relax, set_uniform, snout_flags
+from .row_sweep import ST_OUT, ST_RATE_X, step_rows
 from .scene import Scene
 from .state import FH, H, HU, HV, LEN
-from .row_sweep import ST_OUT, ST_RATE_X, step_rows
 from .sweep import (ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_KE, ST_MOVING, cell_coefficients, copy_box,
                     track, update, x_fluxes, y_fluxes)
 
@@ -58,7 +65,7 @@ class Result:
     mass_outflow: float
     wall_time: float
     positivity_retries: int = 0
-    cfl_retries: int = 0
+    cfl_retries: int = 0            # first-order steps redone because their Courant number came out above 1
     mass_clipped: float = 0.0
     snapshot_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     snapshots: np.ndarray | None = None
@@ -101,7 +108,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     scene, material : what flows where.
     t_end : end time (s), > 0.
     order : 1 (the paper's first-order Godunov scheme) or 2 (MUSCL-minmod reconstruction with Heun's step).
-    cfl : Courant number in (0, 1].
+    cfl : Courant number in (0, 1] (first order: the one aimed at; a step is redone if it came out above 1).
     stop_at_rest : end early when the mass has stopped, by the first of two rules: the state is a fixed point
         of the scheme (every cell at rest and no depth changed in a step), or the kinetic energy has stayed below
         ``rest_ke_fraction`` of its peak for ``rest_duration`` seconds.  ``Result.stop_reason`` names the rule.
@@ -230,7 +237,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         j0, j1, i0, i1 = box
         st = plan.stats[j0:j1]
         clipped += float(st[:, ST_CLIPPED].sum())
-        copy_box(plan.qn, plan.q, j0, j1, i0, i1)
+        copy_box(plan.qn, plan.q, j0, j1, i0, i1, 4 if plan.tracer else 3)
         if order == 1 and plan.k_strain > 0.0:
             plan.kap[j0:j1, i0:i1] = plan.kap_next[j0:j1, i0:i1]
         plan.dt_prev = dt

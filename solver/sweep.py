@@ -504,10 +504,11 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
 
 
 @njit(parallel=True, **_JIT)
-def copy_box(src, dst, j0, j1, i0, i1):
+def copy_box(src, dst, j0, j1, i0, i1, nfield):
+    """``dst[:nfield]`` = ``src[:nfield]`` over the box."""
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
-        for k in range(src.shape[0]):
+        for k in range(nfield):
             for ii in range(i1 - i0):
                 dst[k, j, i0 + ii] = src[k, j, i0 + ii]
 

@@ -4,9 +4,12 @@
 
 Scene: a fully wet square grid on a 35 deg plane (steeper than phi_bed = 29 deg, so every cell moves and no
 face is held), dry DFE (lambda = 0), depth 5 cm with 20 % random relief, walls on all edges.  For each size it
-times ``--steps`` steps (median of ``--repeat`` runs, JIT compile excluded by a warm-up run) of first and second
-order with one thread and with all threads, and the NumPy twin of the first-order step (solver.reference) in the
-same process.  Ratios are computed within this run only; the host drifts 15-20 % between runs.
+times ``--steps`` steps (at least 20 on grids above 256^2; median of ``--repeat`` runs, JIT compile excluded by a
+warm-up run) of first order (solver.row_sweep) and second order (solver.sweep) with one thread and with all
+threads, and the NumPy twin of the first-order step (solver.reference) in the same process.  The rates are whole
+runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone for the CFL
+bound and the copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 % between
+runs.
 """
 
 from __future__ import annotations
@@ -71,7 +74,7 @@ def main(argv=None):
     hdr = f"{'grid':>6} {'o1 1thr':>8} {'o1 all':>8} {'o2 1thr':>8} {'o2 all':>8} {'numpy o1':>9} {'o1/numpy':>9}"
     print(hdr)
     for n in a.sizes:
-        steps = max(5, a.steps * 256 * 256 // (n * n)) if n > 256 else a.steps
+        steps = max(20, a.steps * 256 * 256 // (n * n)) if n > 256 else a.steps
         r11 = numba_rate(n, 1, 1, steps, a.repeat)
         r1a = numba_rate(n, 1, allt, steps, a.repeat)
         r21 = numba_rate(n, 2, 1, steps, a.repeat)
