@@ -207,7 +207,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
             if rate_prev is None:
                 rate_prev = _step_rows(plan, box, 0.0)[2]
             dt = min(cfl / rate_prev if rate_prev > 0.0 else t_end - t, t_end - t, t_next_save - t)
-            for attempt in range(80):
+            for attempt in range(41):     # at most one redo for the CFL bound, then the halvings
                 out_step, ok, rate = _step_rows(plan, box, dt)
                 if dt * rate > CFL_MAX:
                     cfl_retries += 1

@@ -1,5 +1,8 @@
 r"""Grid sweeps: one loop per concern, each calling the pointwise kernels of :mod:`solver.riemann`.
 
+These passes run the second-order scheme, and the first-order one in the tests, where they are the independent
+reference that :mod:`solver.row_sweep` (the first-order step of ``simulate``) must equal.
+
 One time step of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3) is
 
 1. :func:`cell_coefficients` - velocities, the lateral stress coefficient k_ap of every wet cell from the sign
