@@ -11,8 +11,10 @@ that keeps the unsplit first-order update positive.  Second order computes the f
 that dt.  First order computes fluxes and update in one sweep, so it takes dt from the rate of the previous
 step's state and gets this step's rate back from the sweep: a step whose own Courant number ``dt rate`` came out
 above ``CFL_MAX = 1`` is redone at ``cfl / rate`` (Clawpack's ``cfl_desired`` / ``cfl_max`` policy), so every
-accepted step satisfies the positivity bound and most run at a Courant number near ``cfl``
-(``Result.cfl_retries`` counts the redone steps; an accelerating flow needs a few).  A step whose update would
+accepted step satisfies the positivity bound and most run at a Courant number near ``cfl``.  ``Result.cfl_retries``
+counts the redone steps: 1 in 40 in the throughput benchmark (a flow accelerating from rest), about 1 in 4 on the
+USGS flume with pore pressure (why the wave speeds jump so often there is not yet investigated).  A step whose
+update would
 still make a depth negative (it takes a wave-speed estimate that is too low) is rejected and retried with half
 the time step.
 """
