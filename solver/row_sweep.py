@@ -21,8 +21,9 @@ row of a strip, as well as every row of the static fields (gravity, curvature, a
 and distances, packed once per run by :func:`pack_static` with the neighbouring columns as ghosts), is a slice
 of a flat array at a multiple of the compile-time stride ``W``.  All fields of one row then sit at constant
 offsets from one pointer: a loop that reads 30 fields needs a handful of registers and runtime alias checks
-instead of 30 (measured: 11.6 against 19 ns per face for the y faces).  A ghost column or row outside the
-domain is a wall, so the box edge needs no special case.
+instead of 30 (measured: 11.6 against 19 ns per face for the y faces).  Each strip carries two ghost columns
+on either side: the faces at its edge need the k of the first, and that k needs the velocity of the second.  A
+ghost column or row outside the domain is a wall, so the box edge needs no special case.
 
 Because the update of row j comes before the fluxes of the rows above it are known, the time step cannot come
 from this step's wave speeds: the caller passes ``dt`` chosen from the previous step's, and the sweep returns
