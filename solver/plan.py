@@ -102,7 +102,8 @@ def make_plan(scene: Scene, material: Material, order: int, h_dry: float | None)
         do_y=ny > 1, curvature=t.curved, transverse=ny > 1, tracer=False,
         margin=2 + (order == 2), k_strain=material.k_strain,
         S=pack_static(t.aux, t.fx, t.fy, scene.walls) if order == 1 else None,
-        stats_t=np.zeros((n_strips(nx), ny, NSTAT_ROW)), rate_y_t=np.zeros((n_strips(nx), ny + 1)),
+        stats_t=np.zeros((n_strips(nx), ny, NSTAT_ROW)) if order == 1 else None,
+        rate_y_t=np.zeros((n_strips(nx), ny + 1)) if order == 1 else None,
         kap_next=np.ones((ny, nx)) if material.k_strain > 0.0 else np.ones((1, 1)),
     )
 
