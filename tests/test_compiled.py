@@ -1,0 +1,338 @@
+"""The compiled solver: no stale kernel is ever loaded from numba's cache, and the first-order loop vectorises.
+
+Both properties live below the Python the other tests see: a stale kernel or a loop that lost its vector
+instructions still gives plausible numbers.  Everything that compiles runs in a subprocess with a cache of its
+own (``NUMBA_CACHE_DIR`` in a temporary directory, or a copy of the package), so these tests neither read nor
+write the checkout's cache.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def _run(script: str, *args: str, pythonpath: Path, cache_dir: Path | None = None, extra_env=None,
+         timeout: float = 600) -> dict:
+    """Run ``script`` in a fresh interpreter that imports ``solver`` from ``pythonpath``; its last stdout line
+    is JSON."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(pythonpath)
+    env.pop("NUMBA_CACHE_DIR", None)
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = str(cache_dir)
+    env.update(extra_env or {})
+    proc = subprocess.run([sys.executable, "-c", script, *args], env=env, cwd=str(pythonpath),
+                          capture_output=True, text=True, timeout=timeout)
+    assert proc.returncode == 0, f"subprocess failed:\n{proc.stdout}\n{proc.stderr}"
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Stale cache entries
+# --------------------------------------------------------------------------------------------------------------
+
+# Appended to the copied riemann.py: an inline-always function (like hllc) whose value the test changes.
+RIEMANN_TAIL = '''
+
+from numba import njit as _probe_njit
+
+
+@_probe_njit(cache=True, error_model="numpy", inline="always")
+def _stale_probe_value():
+    return {value}
+'''
+
+# A cached kernel in another file of the package that inlines it, as the row sweep inlines hllc.
+PROBE_MODULE = '''\
+from numba import njit
+
+from .riemann import _stale_probe_value
+
+
+@njit(cache=True, error_model="numpy")
+def probe(x):
+    return x * _stale_probe_value()
+'''
+
+PROBE_SCRIPT = '''
+import json, os, sys
+import solver
+from solver import _jit_cache as jc
+from solver._provenance import source_digest
+from solver._stale_probe import probe
+assert os.path.realpath(solver.__file__).startswith(os.path.realpath(sys.argv[1])), solver.__file__
+d = jc.cache_dir()
+value = probe(1.0)
+print(json.dumps({"value": value, "dir": d, "digest": source_digest(), "stamp": jc.read_stamp(d),
+                  "files": sorted(os.listdir(d)), "hits": sum(probe.stats.cache_hits.values())}))
+'''
+
+
+def _package(tmp_path: Path, clearing: bool = True) -> tuple[Path, Path]:
+    """A copy of the solver package (without its cache) plus the probe; ``clearing=False`` imports the
+    stale-cache module but never runs its check.  Returns (directory for PYTHONPATH, copied riemann.py)."""
+    root = tmp_path / "pkg"
+    pkg = root / "solver"
+    shutil.copytree(REPO / "solver", pkg, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+    (pkg / "_stale_probe.py").write_text(PROBE_MODULE)
+    riemann = pkg / "riemann.py"
+    riemann.write_text(riemann.read_text() + RIEMANN_TAIL.format(value="1.0"))
+    if not clearing:
+        jc = pkg / "_jit_cache.py"
+        text = jc.read_text()
+        assert text.endswith("\ncheck()\n")
+        jc.write_text(text[: -len("check()\n")])
+    return root, riemann
+
+
+def _change_riemann(riemann: Path) -> None:
+    """Change the inlined function's result, keeping every line number (numba's cache names carry them)."""
+    text = riemann.read_text()
+    assert text.endswith("return 1.0\n")
+    riemann.write_text(text[: -len("1.0\n")] + "2.0\n")
+
+
+def _probe_entries(files) -> list[str]:
+    return [f for f in files if f.startswith("_stale_probe.probe-") and f.endswith((".nbi", ".nbc"))]
+
+
+@pytest.mark.parametrize("where", ["pycache", "NUMBA_CACHE_DIR", "user-wide"])
+def test_a_change_in_an_inlined_function_clears_the_cached_kernels(tmp_path, where):
+    """numba keys ``probe``'s cache entry on ``_stale_probe.py`` only; the change is in ``riemann.py``.
+
+    Without the clearing the third run loads the stale kernel and gets 1.0 (shown by the next test); with it,
+    the stamp changes, the old entries go and the kernel is compiled again from the new source.  Covers the
+    places numba caches in: ``__pycache__`` beside the sources, ``$NUMBA_CACHE_DIR/solver_<hash>``, and the
+    user-wide directory numba falls back to when ``__pycache__`` is not writable (forced here with numba's
+    ``NUMBA_CACHE_LOCATOR_CLASSES``, since a test running as root cannot make a directory read-only)."""
+    root, riemann = _package(tmp_path)
+    cache = tmp_path / "numba-cache" if where == "NUMBA_CACHE_DIR" else None
+    user = {"NUMBA_CACHE_LOCATOR_CLASSES": "UserWideCacheLocator", "XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    run = dict(pythonpath=root, cache_dir=cache, extra_env=user if where == "user-wide" else None)
+
+    first = _run(PROBE_SCRIPT, str(root), **run)
+    d = Path(first["dir"])
+    if where == "pycache":
+        assert d == root / "solver" / "__pycache__"
+    else:
+        assert d.parent == (cache or tmp_path / "xdg" / "numba") and d.name.startswith("solver_")
+    assert first["value"] == 1.0
+    assert first["stamp"] == first["digest"]
+    assert _probe_entries(first["files"]), "numba wrote no cache entry where _jit_cache looks for it"
+    # Files the clearing must leave alone: another Python's entries (they have a stamp of their own) and
+    # anything that is not a numba entry.
+    (d / "_stale_probe.probe-9.py27.nbi").write_bytes(b"other python")
+    (d / "notes.txt").write_text("not an entry")
+
+    second = _run(PROBE_SCRIPT, str(root), **run)
+    assert second["value"] == 1.0
+    assert second["hits"] == 1, "an unchanged package must load its kernels from the cache"
+    assert second["stamp"] == first["stamp"]
+
+    _change_riemann(riemann)
+    third = _run(PROBE_SCRIPT, str(root), **run)
+    assert third["digest"] != first["digest"]
+    assert third["stamp"] == third["digest"]
+    assert third["hits"] == 0, "the kernel was loaded from a cache entry of the old sources"
+    assert third["value"] == 2.0, "a stale kernel ran: the change in riemann.py did not reach it"
+    assert _probe_entries(third["files"]), "the kernel compiled from the new sources was not cached again"
+    assert (d / "_stale_probe.probe-9.py27.nbi").exists() and (d / "notes.txt").exists()
+    assert not [f for f in third["files"] if f.endswith(".tmp")], "a temporary stamp file was left behind"
+
+
+def test_without_the_clearing_numba_runs_the_stale_kernel(tmp_path):
+    """The premise of the test above, and proof that it fails when the clearing is disabled: the same steps
+    with ``_jit_cache.check()`` never called run the old kernel after ``riemann.py`` changed.  (Should a future
+    numba track inlined files itself, this test fails and the clearing becomes a second line of defence.)"""
+    root, riemann = _package(tmp_path, clearing=False)
+    run = dict(pythonpath=root, cache_dir=tmp_path / "numba-cache")
+    assert _run(PROBE_SCRIPT, str(root), **run)["value"] == 1.0
+    _change_riemann(riemann)
+    stale = _run(PROBE_SCRIPT, str(root), **run)
+    assert stale["hits"] == 1 and stale["value"] == 1.0
+
+
+def test_processes_importing_at_once_after_a_change(tmp_path):
+    """Several workers import a changed package at the same moment: none fails, all run the new kernel, and
+    one stamp of the new sources is left (no temporary files)."""
+    root, riemann = _package(tmp_path)
+    cache = tmp_path / "numba-cache"
+    _run(PROBE_SCRIPT, str(root), pythonpath=root, cache_dir=cache)
+    _change_riemann(riemann)
+    env = dict(os.environ, PYTHONPATH=str(root), NUMBA_CACHE_DIR=str(cache))
+    procs = [subprocess.Popen([sys.executable, "-c", PROBE_SCRIPT, str(root)], env=env, cwd=str(root),
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(3)]
+    results = []
+    for p in procs:
+        out, err = p.communicate(timeout=600)
+        assert p.returncode == 0, err
+        results.append(json.loads(out.strip().splitlines()[-1]))
+    assert all(r["value"] == 2.0 for r in results)
+    d = Path(results[0]["dir"])
+    stamps = list(d.glob("*.stamp"))
+    assert len(stamps) == 1 and stamps[0].read_text().strip() == results[0]["digest"]
+    assert not list(d.glob("*.tmp"))
+
+
+def test_refresh_deletes_only_this_pythons_numba_entries(tmp_path):
+    from solver import _jit_cache as jc
+
+    tag = jc.PY_TAG
+    mine = [f"row_sweep._faces-229.{tag}.nbi", f"row_sweep._faces-229.{tag}.1.nbc",
+            f"riemann.hllc-52.{tag}.nbi", f"gone_module.f-1.{tag}.2.nbc"]
+    others = ["row_sweep._faces-229.py27.nbi", "row_sweep.cpython-311.pyc", "README", f"x.{tag}.nbi.tmp.ab12"]
+    for name in mine + others:
+        (tmp_path / name).write_bytes(b"x")
+
+    assert jc.refresh(str(tmp_path), "aaaa") == len(mine)          # no stamp: the entries' sources are unknown
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(others + [jc.STAMP_NAME])
+    assert jc.read_stamp(str(tmp_path)) == "aaaa"
+
+    (tmp_path / mine[0]).write_bytes(b"x")
+    assert jc.refresh(str(tmp_path), "aaaa") is None               # fresh: one read, nothing touched
+    assert (tmp_path / mine[0]).exists()
+    assert jc.refresh(str(tmp_path), "bbbb") == 1                  # stale stamp
+    assert not (tmp_path / mine[0]).exists() and jc.read_stamp(str(tmp_path)) == "bbbb"
+
+
+def test_refresh_tolerates_entries_vanishing(tmp_path, monkeypatch):
+    """Another process deleting the same entries first is not an error."""
+    from solver import _jit_cache as jc
+
+    name = f"row_sweep._faces-229.{jc.PY_TAG}.nbi"
+    (tmp_path / name).write_bytes(b"x")
+    real_unlink = os.unlink
+
+    def raced_unlink(path, *a, **k):
+        real_unlink(path, *a, **k)                                 # the other process wins the race
+        raise FileNotFoundError(path)
+
+    monkeypatch.setattr(jc.os, "unlink", raced_unlink)
+    assert jc.refresh(str(tmp_path), "cccc") == 0
+    assert jc.read_stamp(str(tmp_path)) == "cccc"
+
+
+def test_check_never_raises(monkeypatch):
+    """A read-only or otherwise unusable cache leaves a warning, not an import error."""
+    from solver import _jit_cache as jc
+
+    def read_only(directory, digest):
+        raise PermissionError(13, "Permission denied", directory)
+
+    monkeypatch.setattr(jc, "refresh", read_only)
+    with pytest.warns(RuntimeWarning, match="stale kernels"):
+        jc.check()
+    monkeypatch.setattr(jc, "cache_dir", lambda: None)             # numba has no writable cache directory
+    jc.check()
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Vectorisation of the first-order loop
+# --------------------------------------------------------------------------------------------------------------
+
+# The row sweep's vector face pass and its row update: most of a first-order step's time.
+VECTOR_KERNELS = ("_faces", "_update_row")
+# Packed double-precision arithmetic on 256- or 512-bit registers (AT&T or Intel syntax).
+_PACKED = re.compile(r"^\s*v(?:add|sub|mul|div|sqrt|max|min|fn?madd\d*|fn?msub\d*)pd\s[^\n#]*%?[yz]mm\d", re.M)
+MIN_PACKED = 4   # the vectorised kernels have 70 and 94 (numba 0.68, AVX-512 host); scalar code has none
+
+
+def packed_double_ops(asm: str) -> int:
+    """How many packed double-precision arithmetic instructions on ymm / zmm registers ``asm`` contains."""
+    return len(_PACKED.findall(asm))
+
+
+def vectorised(asm: str) -> bool:
+    return packed_double_ops(asm) >= MIN_PACKED
+
+
+def _host_has_avx2() -> bool:
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        return False
+    try:
+        import llvmlite.binding as llvm
+
+        return bool(llvm.get_host_cpu_features().get("avx2", False))
+    except Exception:  # noqa: BLE001
+        try:
+            return " avx2" in Path("/proc/cpuinfo").read_text()
+        except OSError:
+            return False
+
+
+ASM_SCRIPT = textwrap.dedent('''
+    import json, sys
+    import numba
+    import numpy as np
+    from solver import Material, Scene, Terrain, row_sweep, simulate
+
+    t = Terrain.plane(slope_deg=35.0, nx=40, ny=8, dx=0.01)
+    h0 = np.zeros(t.shape)
+    h0[2:6, 5:12] = 0.02
+    r = simulate(Scene(t, depth=h0), Material(phi_bed=25, phi_int=35), t_end=0.05, order=1)
+    assert r.steps > 0
+    out = {}
+    for name in sys.argv[1:]:
+        d = getattr(row_sweep, name)
+        sigs = list(d.signatures)
+        rec = out[name] = {"production": [d.inspect_asm(s) for s in sigs],
+                           "cache_hits": sum(d.stats.cache_hits.values())}
+        # The same function and signatures compiled again, with numba's loop vectoriser on and then off:
+        # the detector must tell the two apart, or the test above proves nothing.
+        opts = {k: v for k, v in d.targetoptions.items() if k != "nopython"}
+        for key, flag in (("copy_on", 1), ("copy_off", 0)):
+            numba.config.LOOP_VECTORIZE = flag
+            copy = numba.njit(**opts)(d.py_func)
+            for s in sigs:
+                copy.compile(s)
+            rec[key] = [copy.inspect_asm(s) for s in sigs]
+    print(json.dumps(out))
+''')
+
+
+@pytest.fixture(scope="module")
+def kernel_asm(tmp_path_factory):
+    if not _host_has_avx2():
+        pytest.skip("vector instructions are checked on x86-64 hosts with AVX2 only")
+    import numba
+
+    if numba.config.DISABLE_JIT or (numba.config.CPU_NAME or "host") != "host":
+        pytest.skip("numba does not compile for this host's CPU (NUMBA_DISABLE_JIT or NUMBA_CPU_NAME is set)")
+    cache = tmp_path_factory.mktemp("numba-cache")   # a fresh cache: the kernels compile here, not load
+    return _run(ASM_SCRIPT, *VECTOR_KERNELS, pythonpath=REPO, cache_dir=cache)
+
+
+@pytest.mark.parametrize("name", VECTOR_KERNELS)
+def test_first_order_loop_is_vectorised(kernel_asm, name):
+    """The kernels a first-order ``simulate`` compiled contain packed double arithmetic on ymm / zmm.
+
+    Fails when numba or LLVM stops vectorising them (checked by hand: with ``NUMBA_LOOP_VECTORIZE=0`` in the
+    environment both kernels compile to scalar code with no packed ymm / zmm arithmetic and this test fails;
+    ``test_detector_sees_scalar_code`` repeats that inside the test)."""
+    rec = kernel_asm[name]
+    assert rec["production"], f"row_sweep.{name} was never compiled by a first-order simulate"
+    assert rec["cache_hits"] == 0
+    counts = [packed_double_ops(a) for a in rec["production"]]
+    assert all(n >= MIN_PACKED for n in counts), (
+        f"row_sweep.{name} did not vectorise: {counts} packed ymm/zmm double instructions per signature")
+
+
+@pytest.mark.parametrize("name", VECTOR_KERNELS)
+def test_detector_sees_scalar_code(kernel_asm, name):
+    """The same kernel compiled with the loop vectoriser off is scalar to the detector; compiled again with it
+    on, it is vectorised: so the test above fails when vectorisation is lost."""
+    rec = kernel_asm[name]
+    assert all(vectorised(a) for a in rec["copy_on"])
+    assert not any(vectorised(a) for a in rec["copy_off"]), [packed_double_ops(a) for a in rec["copy_off"]]
