@@ -1,18 +1,18 @@
-"""A slow, readable NumPy twin of the first-order scheme, vectorised over whole arrays.
+"""A slow, readable NumPy twin of both schemes, vectorised over whole arrays.
 
 It exists for two reasons: the tests hold the numba kernels equal to it on random valid states (architecture
-P5), and the throughput benchmark times it as the plain-NumPy baseline of the same scheme.  It covers the
-first-order step over the whole grid (no active box), with walls, open edges, the static hold, curvature,
-transverse shear and viscous resistance; λ is a per-cell field that it does not transport.
+P5), and the throughput benchmark times it as the plain-NumPy baseline of the same scheme.  It is written from
+``physics.md`` independently of the kernels (it shares no code with them beyond the index names of
+:mod:`solver.state`) and covers the whole grid (no active box): walls, open edges, the static hold, curvature,
+transverse shear, viscous resistance, the λ tracer and k relaxing with strain; :func:`step` is the first-order
+step of :mod:`solver.row_sweep`, :func:`step_muscl` the second-order step of :mod:`solver.muscl`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from .sweep import DIV_TOL
-from .state import CXX, CYY, DIST, GX, GY, GZ, H, HU, HV, INVA, LEN
-
+from .state import CXX, CYY, DIST, DIV_TOL, GX, GY, GZ, H, HL, HU, HV, INVA, LEN
 
 def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     """Vectorised twin of :func:`solver.riemann.hllc`; returns (F_h, F_n, F_t, F_lambda, s_max) arrays."""
@@ -59,46 +59,77 @@ def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     return out[0], out[1], out[2], out[3], smax
 
 
-def coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry):
-    """Twin of :func:`solver.sweep.cell_coefficients` over the whole grid: returns (k_ap, kappa g_z)."""
+def _velocities(q, h_dry):
     h = q[H]
     wet = h > h_dry
-    u = np.where(wet, q[HU] / np.where(wet, h, 1.0), 0.0)
-    v = np.where(wet, q[HV] / np.where(wet, h, 1.0), 0.0)
+    return (np.where(wet, q[HU] / np.where(wet, h, 1.0), 0.0), np.where(wet, q[HV] / np.where(wet, h, 1.0), 0.0))
+
+
+def _neighbour(a, ok, own, axis, shift):
+    """``a`` of the neighbour at ``shift`` (+1 / -1) along ``axis`` where ``ok`` there, else ``own``."""
+    pad = [(0, 0), (0, 0)]
+    pad[axis] = (1, 1)
+    ap = np.pad(a, pad)
+    okp = np.pad(ok, pad)
+    sl = [slice(None), slice(None)]
+    sl[axis] = slice(1 + shift, a.shape[axis] + 1 + shift)
+    return np.where(okp[tuple(sl)], ap[tuple(sl)], own)
+
+
+def coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, fx=None, fy=None, kap_prev=None, strain_k=0.0,
+                 dt_prev=0.0):
+    """k_ap and kappa g_z of every cell: returns (k_ap, kappa g_z).
+
+    k switches by the sign of div v (wet, non-wall neighbours only) outside the dead band
+    ``DIV_TOL (|u| + |v| + sqrt(g_z h))``, 1 at rest; with ``strain_k > 0`` it relaxes from ``kap_prev`` towards
+    that target over the strain rate times ``dt_prev``.
+    """
+    h = q[H]
+    wet = h > h_dry
+    u, v = _velocities(q, h_dry)
     ok = wet & ~wall
-
-    def neighbour(a, own, axis, shift):
-        pad = [(0, 0), (0, 0)]
-        pad[axis] = (1, 1)
-        ap = np.pad(a, pad)
-        okp = np.pad(ok, pad)
-        sl = [slice(None), slice(None)]
-        sl[axis] = slice(1 + shift, a.shape[axis] + 1 + shift)
-        return np.where(okp[tuple(sl)], ap[tuple(sl)], own)
-
-    div = (neighbour(u, u, 1, 1) - neighbour(u, u, 1, -1)) + (neighbour(v, v, 0, 1) - neighbour(v, v, 0, -1))
+    du = _neighbour(u, ok, u, 1, 1) - _neighbour(u, ok, u, 1, -1)
+    dv = _neighbour(v, ok, v, 0, 1) - _neighbour(v, ok, v, 0, -1)
+    div = du + dv
     moving = wet & ((u != 0.0) | (v != 0.0))
     k = {1: np.full(h.shape, k_act), 2: np.full(h.shape, k_pass), 3: np.ones(h.shape)}.get(mode)
     if k is None:
         tol = DIV_TOL * (np.abs(u) + np.abs(v) + np.sqrt(aux[GZ] * h))
-        k = np.where(moving & (div > tol), k_act, np.where(moving & (div < -tol), k_pass, 1.0))
+        k = np.where(div > tol, k_act, np.where(div < -tol, k_pass, 1.0))
+        if strain_k > 0.0:
+            rate = np.abs(du / (fx[DIST][:, :-1] + fx[DIST][:, 1:]) + dv / (fy[DIST][:-1] + fy[DIST][1:]))
+            k = k + (kap_prev - k) * np.exp(-rate * dt_prev / strain_k)
+        k = np.where(moving, k, 1.0)
     return k, ((1.0 - lam) * k + lam) * aux[GZ]
 
 
-def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, axis):
+def _minmod(a, b):
+    return np.where(a * b <= 0.0, 0.0, np.where(np.abs(a) < np.abs(b), a, b))
+
+
+def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, axis, muscl=False, held=None):
     """Fluxes on all faces normal to ``axis`` (1: x faces, shape (ny, nx+1); 0: y faces, (ny+1, nx)).
 
-    Returns (F_h, F_n, F_t, F_lambda, F_jump, s w) as in :func:`solver.sweep.x_fluxes`.
+    ``muscl``: HLLC between two fluid cells takes minmod-limited face states of h, v_n and v_t (the outer
+    neighbour replaced by the cell itself next to a wall or edge); ``held``: the faces held by static friction,
+    given (a second Runge-Kutta stage) instead of decided from this state.
+    Returns (F_h, F_n, F_t, F_lambda, F_jump, s w, held).
     """
     h = q[H]
-    wet = h > h_dry
-    u = np.where(wet, q[HU] / np.where(wet, h, 1.0), 0.0)
-    v = np.where(wet, q[HV] / np.where(wet, h, 1.0), 0.0)
+    u, v = _velocities(q, h_dry)
     un, ut, gn = (u, v, aux[GX]) if axis == 1 else (v, u, aux[GY])
     rest = (q[HU] == 0.0) & (q[HV] == 0.0)
-    mu = (1.0 - lam) * tanphi * aux[GZ]
-    fields = dict(h=h, un=un, ut=ut, lam=lam, kg=kg, gn=gn, mu=mu, rest=rest, inva=aux[INVA],
-                  inside=~wall)
+    fric = (1.0 - lam) * tanphi * aux[GZ]
+    if muscl:
+        # outer neighbours of each cell along the axis: the cell itself where that neighbour is a wall or outside
+        inside = ~wall
+        outer = {}
+        for name, a in (("h", h), ("un", un), ("ut", ut)):
+            outer[name + "_lo"] = _neighbour(a, inside, a, axis, -1)
+            outer[name + "_hi"] = _neighbour(a, inside, a, axis, 1)
+    fields = dict(h=h, un=un, ut=ut, lam=lam, kg=kg, gn=gn, fric=fric, rest=rest, inva=aux[INVA], inside=~wall)
+    if muscl:
+        fields.update(outer)
 
     def side(name, left):
         a = fields[name]
@@ -120,22 +151,34 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
     both = inL & inR
     onlyL = inL & ~inR
     onlyR = inR & ~inL
-    hL = np.where(onlyR, R["h"], L["h"])
-    unL = np.where(onlyR, ugL, L["un"])
-    utL = np.where(onlyR, R["ut"], L["ut"])
+    hL, unL, utL = L["h"], L["un"], L["ut"]
+    hR, unR, utR = R["h"], R["un"], R["ut"]
+    if muscl:
+        dh, du, dv = hR - hL, unR - unL, utR - utL
+        hL = np.where(both, hL + 0.5 * _minmod(hL - L["h_lo"], dh), hL)
+        unL = np.where(both, unL + 0.5 * _minmod(unL - L["un_lo"], du), unL)
+        utL = np.where(both, utL + 0.5 * _minmod(utL - L["ut_lo"], dv), utL)
+        hR = np.where(both, hR - 0.5 * _minmod(dh, R["h_hi"] - hR), hR)
+        unR = np.where(both, unR - 0.5 * _minmod(du, R["un_hi"] - unR), unR)
+        utR = np.where(both, utR - 0.5 * _minmod(dv, R["ut_hi"] - utR), utR)
+    hL = np.where(onlyR, R["h"], hL)
+    unL = np.where(onlyR, ugL, unL)
+    utL = np.where(onlyR, R["ut"], utL)
     lamL = np.where(onlyR, R["lam"], L["lam"])
     kgL = np.where(onlyR, R["kg"], L["kg"])
-    hR = np.where(onlyL, L["h"], R["h"])
-    unR = np.where(onlyL, ugR, R["un"])
-    utR = np.where(onlyL, L["ut"], R["ut"])
+    hR = np.where(onlyL, L["h"], hR)
+    unR = np.where(onlyL, ugR, unR)
+    utR = np.where(onlyL, L["ut"], utR)
     lamR = np.where(onlyL, L["lam"], R["lam"])
     kgR = np.where(onlyL, L["kg"], R["kg"])
     fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
 
-    dist = geom[DIST]
-    drive = 0.5 * (L["kg"] * L["h"] ** 2 - R["kg"] * R["h"] ** 2) + 0.5 * (L["gn"] * L["h"] + R["gn"] * R["h"]) * dist
-    resist = 0.5 * (L["mu"] * L["h"] + R["mu"] * R["h"]) * dist
-    held = both & L["rest"] & R["rest"] & ((L["h"] > 0.0) | (R["h"] > 0.0)) & (np.abs(drive) <= resist)
+    if held is None:
+        dist = geom[DIST]
+        drive = 0.5 * (L["kg"] * L["h"] ** 2 - R["kg"] * R["h"] ** 2) + \
+            0.5 * (L["gn"] * L["h"] + R["gn"] * R["h"]) * dist
+        resist = 0.5 * (L["fric"] * L["h"] + R["fric"] * R["h"]) * dist
+        held = both & L["rest"] & R["rest"] & ((L["h"] > 0.0) | (R["h"] > 0.0)) & (np.abs(drive) <= resist)
     PL, PR = 0.5 * L["kg"] * L["h"] ** 2, 0.5 * R["kg"] * R["h"] ** 2
     fh = np.where(held, 0.0, fh)
     fn = np.where(held, PL, fn)
@@ -146,40 +189,31 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
     none = ~inL & ~inR
     w = geom[LEN] * np.maximum(np.where(inL, L["inva"], 0.0), np.where(inR, R["inva"], 0.0))
     out = [np.where(none, 0.0, a) for a in (fh, fn, ft, fl, fj)]
-    return (*out, np.where(none, 0.0, s * w))
+    return (*out, np.where(none, 0.0, s * w), held)
 
 
-def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc, h_dry, open_x, open_y,
-         cfl=None, dt=None, curvature=True, transverse=True):
-    """One first-order fractional step.  Give ``dt``, or ``cfl`` to choose it; returns (q_new, dt).
-
-    ``material_k`` is the pair (k_act, k_pass).
-    """
-    ny, nx = q.shape[1:]
-    wall = np.asarray(wall, bool)
-    kap, kg = coefficients(q, aux, wall, lam, material_k[0], material_k[1], mode, h_dry)
-    F = face_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_x[0], open_x[1], axis=1)
-    do_y = ny > 1
-    rate = F[5].max()
-    if do_y:
-        G = face_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_y[0], open_y[1], axis=0)
-        rate = rate + G[5].max()
-    if dt is None:
-        dt = cfl / rate
-    inva = aux[INVA]
+def _balance(F, G, kg, hs, fx, fy, do_y):
+    """Net outflow per cell of (h, h u, h v, h lambda) through its faces, times its length, and the pressure
+    correction of faces of different lengths."""
     Lw, Le = fx[LEN][:, :-1], fx[LEN][:, 1:]
-    P = 0.5 * kg * q[H] ** 2
+    P = 0.5 * kg * hs ** 2
     dh = Le * F[0][:, 1:] - Lw * F[0][:, :-1]
     dmu = Le * F[1][:, 1:] - Lw * (F[1][:, :-1] + F[4][:, :-1]) - P * (Le - Lw)
     dmv = Le * F[2][:, 1:] - Lw * F[2][:, :-1]
+    dl = Le * F[3][:, 1:] - Lw * F[3][:, :-1]
     if do_y:
         Ls, Ln = fy[LEN][:-1], fy[LEN][1:]
         dh = dh + Ln * G[0][1:] - Ls * G[0][:-1]
         dmv = dmv + Ln * G[1][1:] - Ls * (G[1][:-1] + G[4][:-1]) - P * (Ln - Ls)
         dmu = dmu + Ln * G[2][1:] - Ls * G[2][:-1]
-    h = q[H] - dt * inva * dh
-    mu = q[HU] - dt * inva * dmu
-    mv = q[HV] - dt * inva * dmv
+        dl = dl + Ln * G[3][1:] - Ls * G[3][:-1]
+    return dh, dmu, dmv, dl
+
+
+def _sources(h, mu, mv, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature,
+             transverse, do_y):
+    """Gravity along the bed, then transverse shear (gradients of the state ``qs``), basal Coulomb friction with
+    the centripetal load and pore-fluid viscosity as one impulse that never reverses the flow."""
     wet = h > h_dry
     mu = np.where(wet, mu + dt * aux[GX] * h, 0.0)
     mv = np.where(wet, mv + dt * aux[GY] * h, 0.0)
@@ -188,29 +222,21 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
         return np.where(np.abs(m) <= f, 0.0, m - np.sign(m) * f)
 
     if transverse:
-        h0 = q[H]
-        wet0 = h0 > h_dry
-        u0 = np.where(wet0, q[HU] / np.where(wet0, h0, 1.0), 0.0)
-        v0 = np.where(wet0, q[HV] / np.where(wet0, h0, 1.0), 0.0)
+        h0 = qs[H]
+        u0, v0 = _velocities(qs, h_dry)
         p0 = (1.0 - lam) * aux[GZ] * h0
-
-        def nb(a, axis, shift):
-            pad = [(0, 0), (0, 0)]
-            pad[axis] = (1, 1)
-            ap = np.pad(a, pad)
-            okp = np.pad(~wall, pad)
-            sl = [slice(None), slice(None)]
-            sl[axis] = slice(1 + shift, a.shape[axis] + 1 + shift)
-            return np.where(okp[tuple(sl)], ap[tuple(sl)], a)
-
+        inside = ~wall
+        band = DIV_TOL * (np.abs(u0) + np.abs(v0) + np.sqrt(aux[GZ] * h0))
         sfac = sin_phi_int * kap * h
         if do_y:
-            grad = np.abs(nb(p0, 0, 1) - nb(p0, 0, -1)) / (fy[DIST][:-1] + fy[DIST][1:])
-            band = DIV_TOL * (np.abs(u0) + np.abs(v0) + np.sqrt(aux[GZ] * h0))
-            mu = np.where(wet & (np.abs(nb(u0, 0, 1) - nb(u0, 0, -1)) > band), resist(mu, dt * sfac * grad), mu)
-        grad = np.abs(nb(p0, 1, 1) - nb(p0, 1, -1)) / (fx[DIST][:, :-1] + fx[DIST][:, 1:])
-        band = DIV_TOL * (np.abs(u0) + np.abs(v0) + np.sqrt(aux[GZ] * h0))
-        mv = np.where(wet & (np.abs(nb(v0, 1, 1) - nb(v0, 1, -1)) > band), resist(mv, dt * sfac * grad), mv)
+            grad = np.abs(_neighbour(p0, inside, p0, 0, 1) - _neighbour(p0, inside, p0, 0, -1)) / \
+                (fy[DIST][:-1] + fy[DIST][1:])
+            shear = np.abs(_neighbour(u0, inside, u0, 0, 1) - _neighbour(u0, inside, u0, 0, -1))
+            mu = np.where(wet & (shear > band), resist(mu, dt * sfac * grad), mu)
+        grad = np.abs(_neighbour(p0, inside, p0, 1, 1) - _neighbour(p0, inside, p0, 1, -1)) / \
+            (fx[DIST][:, :-1] + fx[DIST][:, 1:])
+        shear = np.abs(_neighbour(v0, inside, v0, 1, 1) - _neighbour(v0, inside, v0, 1, -1))
+        mv = np.where(wet & (shear > band), resist(mv, dt * sfac * grad), mv)
 
     m = np.hypot(mu, mv)
     hs = np.where(wet, h, 1.0)
@@ -221,8 +247,86 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
     mnew = m - dt * res
     with np.errstate(invalid="ignore", divide="ignore"):
         r = np.where((m > 0.0) & (mnew > 0.0), mnew / np.where(m > 0.0, m, 1.0), 0.0)
-    mu = np.where(wet & (m > 0.0), mu * r, 0.0)
-    mv = np.where(wet & (m > 0.0), mv * r, 0.0)
+    return np.where(wet & (m > 0.0), mu * r, 0.0), np.where(wet & (m > 0.0), mv * r, 0.0)
+
+
+def _clip(h, hl, h_tol):
+    clip = (h < 0.0) & (h > -h_tol)
+    return np.where(clip, 0.0, h), np.where(clip, 0.0, hl)
+
+
+def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc, h_dry, open_x, open_y,
+         cfl=None, dt=None, curvature=True, transverse=True, tracer=False, kap_prev=None, strain_k=0.0,
+         dt_prev=0.0, h_tol=0.0, details=False):
+    """One first-order fractional step.  Give ``dt``, or ``cfl`` to choose it; returns ``(q_new, dt)``, or
+    with ``details`` ``(q_new, dt, rate, k_ap)``.
+
+    ``material_k`` is the pair (k_act, k_pass); ``tracer``: advect h lambda (``q[HL]``); ``kap_prev``,
+    ``strain_k``, ``dt_prev``: k relaxing with strain from the previous step's k.
+    """
+    ny = q.shape[1]
+    wall = np.asarray(wall, bool)
+    kap, kg = coefficients(q, aux, wall, lam, material_k[0], material_k[1], mode, h_dry, fx, fy, kap_prev,
+                           strain_k, dt_prev)
+    F = face_fluxes(q, kg, lam, aux, fx, wall, tanphi, h_dry, open_x[0], open_x[1], axis=1)
+    do_y = ny > 1
+    rate = F[5].max()
+    G = None
+    if do_y:
+        G = face_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_y[0], open_y[1], axis=0)
+        rate = rate + G[5].max()
+    if dt is None:
+        dt = cfl / rate
+    c = dt * aux[INVA]
+    dh, dmu, dmv, dl = _balance(F, G, kg, q[H], fx, fy, do_y)
+    h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
+    mu, mv = _sources(h, q[HU] - c * dmu, q[HV] - c * dmv, dt, q, kap, lam, aux, fx, fy, wall, tanphi,
+                      sin_phi_int, visc, h_dry, curvature, transverse, do_y)
     qn = q.copy()
-    qn[H], qn[HU], qn[HV] = np.where(wall, 0.0, h), np.where(wall, 0.0, mu), np.where(wall, 0.0, mv)
-    return qn, dt
+    qn[H], qn[HU], qn[HV] = np.where(wall, q[H], h), np.where(wall, q[HU], mu), np.where(wall, q[HV], mv)
+    if tracer:
+        qn[HL] = np.where(wall, q[HL], hl)
+    return (qn, dt, rate, kap) if details else (qn, dt)
+
+
+def step_muscl(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc, h_dry, open_x, open_y,
+               cfl=None, dt=None, curvature=True, transverse=True, tracer=False, kap_prev=None, strain_k=0.0,
+               dt_prev=0.0, h_tol=0.0):
+    """One second-order step: MUSCL-minmod face states, Heun's two stages (the faces held at the start of the
+    step stay held in the second), the sources after the second stage with the gradients of the first-stage
+    state.  Arguments as :func:`step`; returns ``(q_new, dt, rate)``."""
+    ny = q.shape[1]
+    do_y = ny > 1
+    wall = np.asarray(wall, bool)
+    k_act, k_pass = material_k
+
+    def fluxes(qq, kap_in, dt_relax, held=(None, None)):
+        kap, kg = coefficients(qq, aux, wall, lam, k_act, k_pass, mode, h_dry, fx, fy, kap_in, strain_k, dt_relax)
+        F = face_fluxes(qq, kg, lam, aux, fx, wall, tanphi, h_dry, open_x[0], open_x[1], 1, True, held[0])
+        G = face_fluxes(qq, kg, lam, aux, fy, wall, tanphi, h_dry, open_y[0], open_y[1], 0, True, held[1]) \
+            if do_y else None
+        rate = F[5].max() + (G[5].max() if do_y else 0.0)
+        return kap, kg, F, G, rate
+
+    kap1, kg1, F, G, rate = fluxes(q, kap_prev, dt_prev)
+    if dt is None:
+        dt = cfl / rate
+    c = dt * aux[INVA]
+    dh, dmu, dmv, dl = _balance(F, G, kg1, q[H], fx, fy, do_y)
+    h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
+    wet = h > h_dry
+    qs = q.copy()
+    qs[H], qs[HU], qs[HV] = np.where(wall, q[H], h), np.where(wall | ~wet, 0.0, q[HU] - c * dmu), \
+        np.where(wall | ~wet, 0.0, q[HV] - c * dmv)
+    if tracer:
+        qs[HL] = np.where(wall, q[HL], hl)
+    kap2, kg2, F2, G2, _ = fluxes(qs, kap1, 0.0, (F[6], G[6] if do_y else None))
+    dh, dmu, dmv, dl = _balance(F2, G2, kg2, qs[H], fx, fy, do_y)
+    h, hl = _clip(0.5 * q[H] + 0.5 * (qs[H] - c * dh), 0.5 * q[HL] + 0.5 * (qs[HL] - c * dl), h_tol)
+    mu, mv = _sources(h, 0.5 * q[HU] + 0.5 * (qs[HU] - c * dmu), 0.5 * q[HV] + 0.5 * (qs[HV] - c * dmv), dt, qs,
+                      kap2, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature, transverse, do_y)
+    qn = q.copy()
+    qn[H], qn[HU], qn[HV] = np.where(wall, q[H], h), np.where(wall, q[HU], mu), np.where(wall, q[HV], mv)
+    if tracer:
+        qn[HL] = np.where(wall, q[HL], hl)
+    return qn, dt, rate

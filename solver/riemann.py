@@ -126,16 +126,16 @@ def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def face_is_held(hL, kgL, gnL, muL, hR, kgR, gnR, muR, dist):
+def face_is_held(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist):
     """Static Coulomb balance of a face between two cells at rest.
 
     The column between the two cell centres feels the pressure difference ``P_L - P_R`` and the along-normal
-    gravity ``g_n h`` over the bed distance ``dist``; the bed resists with at most ``mu g_z h`` per unit area
-    (``mu`` passed in already holds ``(1 - lambda) tan(phi_bed) g_z``).  The face is held, and carries no mass,
+    gravity ``g_n h`` over the bed distance ``dist``; the bed resists with at most ``(1 - lambda) tan(phi_bed)
+    g_z h`` per unit area (``fric`` passed in holds ``(1 - lambda) tan(phi_bed) g_z``).  The face is held, and carries no mass,
     if the driving force does not exceed that resistance.
     """
     drive = 0.5 * (kgL * hL * hL - kgR * hR * hR) + 0.5 * (gnL * hL + gnR * hR) * dist
-    resist = 0.5 * (muL * hL + muR * hR) * dist
+    resist = 0.5 * (fricL * hL + fricR * hR) * dist
     return abs(drive) <= resist
 
 

@@ -40,10 +40,14 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from .faces import face_flux
 from .riemann import hllc_select
-from .state import CXX, CYY, DIST, FH, FJ, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN
-from .sweep import (DIV_TOL, MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NF, NSTAT, ST_CHANGED, ST_CLIPPED,
-                    ST_HMIN, ST_IHI, ST_ILO, ST_KE, ST_MOVING, _face_scalar, _resist, _row_max)
+from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
+                      gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
+                      pore_fluid_viscous, stopping_impulse, transverse_shear, wave_coefficient)
+from .state import (CXX, CYY, DIST, FH, FJ, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
+                    MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NSTAT, ST_CHANGED, ST_CLIPPED, ST_HMIN,
+                    ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_OUT, ST_RATE_X)
 
 TW = 256        # columns per strip
 W = 264         # stride of a scratch or static row: TW cells and two ghosts on each side, padded to 8
@@ -60,16 +64,19 @@ NRING = 12
 K_K, K_KG, K_C, K_P = range(4)
 NK = 4
 
-# extra columns of the per-row statistics (beyond solver.sweep's ST_*): volume flux out of open edges (m^3/s)
-# and the largest |S| L / A of the row's x faces
-ST_OUT, ST_RATE_X = 7, 8
-NSTAT_ROW = 9
-assert NSTAT == 7
-
 _JIT = dict(cache=True, error_model="numpy")
 # Flat offsets are cast to unsigned before indexing: numba adds a negative-index wrap-around to every signed
 # index, which makes the address data-dependent and stops the vectoriser ("unsafe indirect dependence").
 _u = np.uint64
+
+
+@njit(fastmath=True, **_JIT)
+def _row_max(a):
+    """max of a row of finite, non-negative numbers (fastmath lets the reduction vectorise)."""
+    m = 0.0
+    for n in range(a.shape[0]):
+        m = max(m, a[n])
+    return m
 
 
 def n_strips(nx: int) -> int:
@@ -87,9 +94,9 @@ def pack_static(aux: np.ndarray, fx: np.ndarray, fy: np.ndarray, wall: np.ndarra
     ny, nx = wall.shape
     S = np.zeros((ny + 2, NSTATIC, nx + 4))        # cell (j, i) at S[j + 1, :, i + 2]
     rows, cols = slice(1, -1), slice(2, -2)
-    for k, src in ((S_GX, aux[GX]), (S_GY, aux[GY]), (S_GZ, aux[GZ]), (S_CXX, aux[CXX]), (S_CYY, aux[CYY]),
+    for f, src in ((S_GX, aux[GX]), (S_GY, aux[GY]), (S_GZ, aux[GZ]), (S_CXX, aux[CXX]), (S_CYY, aux[CYY]),
                    (S_INVA, aux[INVA])):
-        S[rows, k, cols] = src
+        S[rows, f, cols] = src
     S[:, S_WALL, :] = 1.0
     S[rows, S_WALL, cols] = wall != 0
     S[rows, S_LENW, 2:-1] = fx[LEN]
@@ -135,8 +142,8 @@ def _gather_cell(q, lam, kap, St, sb, j, i, c, h_dry, tracer, R, r0):
     R[_u(r0 + R_IH * W + c)] = ih
     R[_u(r0 + R_LAM * W + c)] = lm
     R[_u(r0 + R_KAP * W + c)] = kap[j, i]
-    R[_u(r0 + R_STRESS * W + c)] = (1.0 - lm) * gz * h
-    R[_u(r0 + R_BAND * W + c)] = DIV_TOL * (abs(u) + abs(v) + math.sqrt(gz * h))
+    R[_u(r0 + R_STRESS * W + c)] = effective_normal_stress(lm, gz, h)
+    R[_u(r0 + R_BAND * W + c)] = dead_band(u, v, gz, h)
     R[_u(r0 + R_WALL * W + c)] = St[_u(sb + S_WALL * W + c)]
     if tracer:
         R[_u(r0 + R_HL * W + c)] = q[HL, j, i]
@@ -161,8 +168,8 @@ def _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, tracer, R, s):
             _ghost(R, r0, c)
         return
     sb = _srow(t, ny, jr)
-    for k in range(mt):
-        _gather_cell(q, lam, kap, St, sb, jr, ca + k, la + k, h_dry, tracer, R, r0)
+    for n in range(mt):
+        _gather_cell(q, lam, kap, St, sb, jr, ca + n, la + n, h_dry, tracer, R, r0)
     for d in (-2, -1, mt, mt + 1):
         if 0 <= ca + d < nx:
             _gather_cell(q, lam, kap, St, sb, jr, ca + d, la + d, h_dry, tracer, R, r0)
@@ -174,7 +181,7 @@ def _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, tracer, R, s):
 def _store_k(R, K, r0, k0, c, k, gz, h_dry):
     h = R[_u(r0 + R_H * W + c)]
     lm = R[_u(r0 + R_LAM * W + c)]
-    kg = ((1.0 - lm) * k + lm) * gz
+    kg = wave_coefficient(k, lm, gz)
     hw = h if h > h_dry else 0.0
     K[_u(k0 + K_K * W + c)] = k
     K[_u(k0 + K_KG * W + c)] = kg
@@ -203,8 +210,8 @@ def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass,
     rS = sS * NRING * W
     rN = sN * NRING * W
     sb = _srow(t, ny, jr)
-    for kk in range(mt + 2):
-        c = la - 1 + kk
+    for n in range(mt + 2):
+        c = la - 1 + n
         h = R[_u(r0 + R_H * W + c)]
         u = R[_u(r0 + R_U * W + c)]
         v = R[_u(r0 + R_V * W + c)]
@@ -216,10 +223,10 @@ def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass,
         vs = R[_u(rS + R_V * W + c)] if (R[_u(rS + R_WALL * W + c)] == 0.0 and R[_u(rS + R_H * W + c)] > h_dry) else v
         div = (ue - uw) + (vn - vs)
         tol = R[_u(r0 + R_BAND * W + c)]
-        k = k_act if div > tol else (k_pass if div < -tol else 1.0)
+        k = lateral_stress_k(div, tol, k_act, k_pass)
         if strain_k > 0.0:
             rate = abs((ue - uw) * St[_u(sb + S_IDX * W + c)] + (vn - vs) * St[_u(sb + S_IDY * W + c)])
-            k = k + (R[_u(r0 + R_KAP * W + c)] - k) * math.exp(-rate * dt_prev / strain_k)
+            k = mobilised_k(k, R[_u(r0 + R_KAP * W + c)], rate, dt_prev, strain_k)
         k = k if (switching and h > h_dry and (u != 0.0 or v != 0.0)) else kfix
         _store_k(R, K, r0, k0, c, k, St[_u(sb + S_GZ * W + c)], h_dry)
     _store_k(R, K, r0, k0, la - 2, kfix, St[_u(sb + S_GZ * W + la - 2)], h_dry)
@@ -231,9 +238,10 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, n, h_dry, Y)
     """Vector pass over n faces: face k lies between column ``c0 + k`` of the ring slot at offset ``rl`` (its
     coefficients at ``kl``, static row ``sbL``) and column ``c0 + k + d`` of the slot at ``rr`` (``kr``,
     ``sbR``); ``un``/``ut`` are the offsets of the normal and tangential velocity rows, ``lenf`` that of the
-    right cell's face length.  Fluxes go to column ``c0 + k`` of Y.  As :func:`solver.sweep._fast_faces`."""
-    for k in range(n):
-        a = c0 + k
+    right cell's face length.  Fluxes go to column ``c0 + k`` of Y.  Faces that need more than HLLC (walls,
+    faces between cells at rest) are flagged in ``Y[FX]`` for :func:`_fix_faces`."""
+    for m in range(n):
+        a = c0 + m
         b = a + d
         uL = R[_u(rl + un + a)]
         vL = R[_u(rl + ut + a)]
@@ -259,32 +267,32 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, n, h_dry, Y)
 def _fix_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n, open_lo, open_hi,
                whole_row, tanphi, h_dry, Y):
     """Scalar pass over the faces the vector pass left (walls, edges, faces between cells at rest), with
-    :func:`solver.sweep._face_scalar` (first order).  ``open_lo``/``open_hi``: the lower / upper domain edge is
+    :func:`solver.faces.face_flux` (first order).  ``open_lo``/``open_hi``: the lower / upper domain edge is
     open; it lies at face 0 / face n-1 (x faces) or at every face (``whole_row``, y faces).  ``distf``, ``gf``:
     offsets of the face distance and of the gravity along the face normal."""
-    for k in range(n):
-        a = c0 + k
+    for m in range(n):
+        a = c0 + m
         if Y[_u(FX * W + a)] == 0.0:
             continue
         b = a + d
         inL = R[_u(rl + R_WALL * W + a)] == 0.0
         inR = R[_u(rr + R_WALL * W + b)] == 0.0
         if not inL and not inR:
-            for f in range(NF):
+            for f in range(NFLUX):
                 Y[_u(f * W + a)] = 0.0
             continue
         hL, unL, utL, lamL = R[_u(rl + R_H * W + a)], R[_u(rl + un + a)], R[_u(rl + ut + a)], R[_u(rl + R_LAM * W + a)]
         hR, unR, utR, lamR = R[_u(rr + R_H * W + b)], R[_u(rr + un + b)], R[_u(rr + ut + b)], R[_u(rr + R_LAM * W + b)]
         kgL = K[_u(kl + K_KG * W + a)]
         kgR = K[_u(kr + K_KG * W + b)]
-        muL = (1.0 - lamL) * tanphi * St[_u(sbL + S_GZ * W + a)]
-        muR = (1.0 - lamR) * tanphi * St[_u(sbR + S_GZ * W + b)]
+        fricL = (1.0 - lamL) * tanphi * St[_u(sbL + S_GZ * W + a)]
+        fricR = (1.0 - lamR) * tanphi * St[_u(sbR + S_GZ * W + b)]
         wgt = max(St[_u(sbL + S_INVA * W + a)] if inL else 0.0, St[_u(sbR + S_INVA * W + b)] if inR else 0.0)
         wgt *= St[_u(sbR + lenf + b)]
-        fh, fn, ft, fl, fj, sp, _ = _face_scalar(
-            inL, hL, unL, utL, lamL, kgL, St[_u(sbL + gf + a)], muL, hL, unL, utL,
-            inR, hR, unR, utR, lamR, kgR, St[_u(sbR + gf + b)], muR, hR, unR, utR,
-            St[_u(sbR + distf + b)], open_lo and (whole_row or k == 0), open_hi and (whole_row or k == n - 1),
+        fh, fn, ft, fl, fj, sp, _ = face_flux(
+            inL, hL, unL, utL, lamL, kgL, St[_u(sbL + gf + a)], fricL, hL, unL, utL,
+            inR, hR, unR, utR, lamR, kgR, St[_u(sbR + gf + b)], fricR, hR, unR, utR,
+            St[_u(sbR + distf + b)], open_lo and (whole_row or m == 0), open_hi and (whole_row or m == n - 1),
             False, False, False, h_dry)
         Y[_u(FH * W + a)] = fh
         Y[_u(FN * W + a)] = fn
@@ -304,7 +312,7 @@ def _y_faces(R, K, St, t, ny, jf, la, mt, open_lo, open_hi, tanphi, h_dry, G, g)
     kr = (jf % 2) * NK * W
     sbL = _srow(t, ny, jf - 1)
     sbR = _srow(t, ny, jf)
-    Gf = G[g:g + NF * W]
+    Gf = G[g:g + NFLUX * W]
     _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, R_V * W, R_U * W, S_LENS * W, la, 0, mt, h_dry, Gf)
     _fix_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, R_V * W, R_U * W, S_LENS * W, S_DISTS * W, S_GY * W, la, 0, mt,
                jf == 0 and open_lo, jf == ny and open_hi, True, tanphi, h_dry, Gf)
@@ -314,16 +322,16 @@ def _y_faces(R, K, St, t, ny, jf, la, mt, open_lo, open_hi, tanphi, h_dry, G, g)
 @njit(**_JIT)
 def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tanphi, sin_phi_int, visc, h_dry,
                 h_tol, do_y, curvature, transverse, tracer, O):
-    """First-order update of the box cells of one row with sources, as :func:`solver.sweep.update` with
-    ``a = 0``, into ``O`` rows 0-3 (h, hu, hv, h lambda) and the clipped volume into row 4.  Written with
-    selects: a wall keeps its state, a dry cell loses its momentum.  ``gS``/``gN``: offsets in G of the south
-    and north y faces; ``sb``/``sbN``: static rows of this row and the one above."""
+    """First-order update of the box cells of one row: the flux balance, then the sources of
+    :mod:`solver.sources`, into ``O`` rows 0-3 (h, hu, hv, h lambda) and the clipped volume into row 4.
+    Written with selects: a wall keeps its state, a dry cell loses its momentum.  ``gS``/``gN``: offsets in G
+    of the south and north y faces; ``sb``/``sbN``: static rows of this row and the one above."""
     r0 = sC * NRING * W
     rS = sS * NRING * W
     rN = sN * NRING * W
     k0 = ks * NK * W
-    for kk in range(mt):
-        c = la + kk
+    for n in range(mt):
+        c = la + n
         w = c - 1
         e = c + 1
         inva = St[_u(sb + S_INVA * W + c)]
@@ -331,24 +339,26 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
         Le = St[_u(sb + S_LENW * W + e)]
         hs = R[_u(r0 + R_H * W + c)]
         Ps = 0.5 * K[_u(k0 + K_KG * W + c)] * hs * hs
-        dh = Le * Y[_u(FH * W + c)] - Lw * Y[_u(FH * W + w)]
-        dmu = Le * Y[_u(FN * W + c)] - Lw * (Y[_u(FN * W + w)] + Y[_u(FJ * W + w)]) - Ps * (Le - Lw)
-        dmv = Le * Y[_u(FT * W + c)] - Lw * Y[_u(FT * W + w)]
+        # flux balance: x faces (u normal), then y faces (v normal)
+        dh = flux_difference(Le, Y[_u(FH * W + c)], Lw, Y[_u(FH * W + w)])
+        dmx = normal_momentum_difference(Le, Y[_u(FN * W + c)], Lw, Y[_u(FN * W + w)], Y[_u(FJ * W + w)], Ps)
+        dmy = flux_difference(Le, Y[_u(FT * W + c)], Lw, Y[_u(FT * W + w)])
         dl = 0.0
         if tracer:
-            dl = Le * Y[_u(FL * W + c)] - Lw * Y[_u(FL * W + w)]
+            dl = flux_difference(Le, Y[_u(FL * W + c)], Lw, Y[_u(FL * W + w)])
         if do_y:
             Ls = St[_u(sb + S_LENS * W + c)]
             Ln = St[_u(sbN + S_LENS * W + c)]
-            dh += Ln * G[_u(gN + FH * W + c)] - Ls * G[_u(gS + FH * W + c)]
-            dmv += Ln * G[_u(gN + FN * W + c)] - Ls * (G[_u(gS + FN * W + c)] + G[_u(gS + FJ * W + c)]) - Ps * (Ln - Ls)
-            dmu += Ln * G[_u(gN + FT * W + c)] - Ls * G[_u(gS + FT * W + c)]
+            dh += flux_difference(Ln, G[_u(gN + FH * W + c)], Ls, G[_u(gS + FH * W + c)])
+            dmy += normal_momentum_difference(Ln, G[_u(gN + FN * W + c)], Ls, G[_u(gS + FN * W + c)],
+                                              G[_u(gS + FJ * W + c)], Ps)
+            dmx += flux_difference(Ln, G[_u(gN + FT * W + c)], Ls, G[_u(gS + FT * W + c)])
             if tracer:
-                dl += Ln * G[_u(gN + FL * W + c)] - Ls * G[_u(gS + FL * W + c)]
+                dl += flux_difference(Ln, G[_u(gN + FL * W + c)], Ls, G[_u(gS + FL * W + c)])
         cdt = dt * inva
         h = hs - cdt * dh
-        mu_ = R[_u(r0 + R_HU * W + c)] - cdt * dmu
-        mv_ = R[_u(r0 + R_HV * W + c)] - cdt * dmv
+        mx = R[_u(r0 + R_HU * W + c)] - cdt * dmx
+        my = R[_u(r0 + R_HV * W + c)] - cdt * dmy
         hl = 0.0
         if tracer:
             hl = R[_u(r0 + R_HL * W + c)] - cdt * dl
@@ -356,12 +366,13 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
         clipped = -h * St[_u(sb + S_AREA * W + c)] if clip else 0.0
         h = 0.0 if clip else h
         hl = 0.0 if clip else hl
-        mu_ += dt * St[_u(sb + S_GX * W + c)] * h
-        mv_ += dt * St[_u(sb + S_GY * W + c)] * h
+        # sources
+        mx = gravity_along_bed(mx, St[_u(sb + S_GX * W + c)], h, dt)
+        my = gravity_along_bed(my, St[_u(sb + S_GY * W + c)], h, dt)
         lm = R[_u(r0 + R_LAM * W + c)]
         if transverse:
-            # transverse shear from central (or, at walls and edges, one-sided) differences, as the passes do
-            sfac = dt * sin_phi_int * K[_u(k0 + K_K * W + c)] * h
+            # central differences of the state the step started from (one-sided next to walls and edges)
+            k = K[_u(k0 + K_K * W + c)]
             pc = R[_u(r0 + R_STRESS * W + c)]
             uc = R[_u(r0 + R_U * W + c)]
             vc = R[_u(r0 + R_V * W + c)]
@@ -373,44 +384,37 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
                 un = R[_u(rN + R_U * W + c)] if fN else uc
                 ps = R[_u(rS + R_STRESS * W + c)] if fS else pc
                 us = R[_u(rS + R_U * W + c)] if fS else uc
-                grad = abs(pn - ps) * St[_u(sb + S_IDY * W + c)]
-                mu_ = _resist(mu_, sfac * grad if abs(un - us) > band else 0.0)
+                mx = transverse_shear(mx, dt, sin_phi_int, k, h, abs(pn - ps) * St[_u(sb + S_IDY * W + c)],
+                                      un - us, band)
             fE = R[_u(r0 + R_WALL * W + e)] == 0.0
             fW = R[_u(r0 + R_WALL * W + w)] == 0.0
             pe = R[_u(r0 + R_STRESS * W + e)] if fE else pc
             ve = R[_u(r0 + R_V * W + e)] if fE else vc
             pw = R[_u(r0 + R_STRESS * W + w)] if fW else pc
             vw = R[_u(r0 + R_V * W + w)] if fW else vc
-            grad = abs(pe - pw) * St[_u(sb + S_IDX * W + c)]
-            mv_ = _resist(mv_, sfac * grad if abs(ve - vw) > band else 0.0)
-        mm = math.sqrt(mu_ * mu_ + mv_ * mv_)
+            my = transverse_shear(my, dt, sin_phi_int, k, h, abs(pe - pw) * St[_u(sb + S_IDX * W + c)],
+                                  ve - vw, band)
+        m = math.sqrt(mx * mx + my * my)
+        hh = h if h > h_dry else 1.0
         load = St[_u(sb + S_GZ * W + c)]
         if curvature:
-            hh = h if h > h_dry else 1.0
-            u = mu_ / hh
-            v = mv_ / hh
-            load += max(0.0, St[_u(sb + S_CXX * W + c)] * u * u + St[_u(sb + S_CYY * W + c)] * v * v)
-        res = (1.0 - lm) * load * h * tanphi
+            load = centripetal_load(load, St[_u(sb + S_CXX * W + c)], St[_u(sb + S_CYY * W + c)], mx / hh, my / hh)
+        res = basal_coulomb(lm, load, h, tanphi)
         if visc > 0.0:
-            hh = h if h > h_dry else 1.0
-            res += visc * mm / (hh * hh)
-        mnew = mm - dt * res
-        r = mnew / (mm if mm > 0.0 else 1.0)
-        moving = mm > 0.0
-        mu_ = (mu_ * r if mnew > 0.0 else 0.0) if moving else mu_
-        mv_ = (mv_ * r if mnew > 0.0 else 0.0) if moving else mv_
+            res += pore_fluid_viscous(visc, m, hh)
+        mx, my = stopping_impulse(mx, my, m, dt, res)
         wet = h > h_dry
         wall = R[_u(r0 + R_WALL * W + c)] != 0.0
         O[_u(c)] = hs if wall else h
-        O[_u(W + c)] = R[_u(r0 + R_HU * W + c)] if wall else (mu_ if wet else 0.0)
-        O[_u(2 * W + c)] = R[_u(r0 + R_HV * W + c)] if wall else (mv_ if wet else 0.0)
+        O[_u(W + c)] = R[_u(r0 + R_HU * W + c)] if wall else (mx if wet else 0.0)
+        O[_u(2 * W + c)] = R[_u(r0 + R_HV * W + c)] if wall else (my if wet else 0.0)
         O[_u(3 * W + c)] = R[_u(r0 + R_HL * W + c)] if wall else hl
         O[_u(4 * W + c)] = 0.0 if wall else clipped
 
 
 @njit(fastmath={"nnan", "nsz", "reassoc"}, **_JIT)
 def _row_stats(O, R, sC, St, sb, la, mt, ca, out):
-    """Statistics of one updated row, as :func:`solver.sweep.update` writes them (into ``out``): least depth,
+    """Statistics of one updated row (the ``ST_*`` columns of :mod:`solver.state`, into ``out``): least depth,
     any momentum, any depth changed, kinetic energy per unit density, first and last column with mass, clipped
     volume.  One loop of sums and minima, which fastmath lets vectorise (the order of the sums differs from the
     passes'), and two scans from the ends for the columns with mass."""
@@ -420,16 +424,16 @@ def _row_stats(O, R, sC, St, sb, la, mt, ca, out):
     changed = 0.0
     ke = 0.0
     clipped = 0.0
-    for kk in range(mt):
-        c = la + kk
+    for n in range(mt):
+        c = la + n
         h = O[_u(c)]
-        mu_ = O[_u(W + c)]
-        mv_ = O[_u(2 * W + c)]
+        mx = O[_u(W + c)]
+        my = O[_u(2 * W + c)]
         hmin = min(hmin, h)
-        mov = mu_ != 0.0 or mv_ != 0.0
+        mov = mx != 0.0 or my != 0.0
         moving += 1.0 if mov else 0.0
         changed += 1.0 if h != R[_u(r0 + R_H * W + c)] else 0.0
-        ke += 0.5 * (mu_ * mu_ + mv_ * mv_) / (h if mov else 1.0) * St[_u(sb + S_AREA * W + c)] if mov else 0.0
+        ke += 0.5 * (mx * mx + my * my) / (h if mov else 1.0) * St[_u(sb + S_AREA * W + c)] if mov else 0.0
         clipped += O[_u(4 * W + c)]
     ilo = 0
     while ilo < mt and not O[_u(la + ilo)] > 0.0:
@@ -449,8 +453,8 @@ def _row_stats(O, R, sC, St, sb, la, mt, ca, out):
 @njit(**_JIT)
 def _edge_dot(St, sb, la, mt, G, g):
     s = 0.0
-    for kk in range(mt):
-        s += St[_u(sb + S_LENS * W + la + kk)] * G[_u(g + FH * W + la + kk)]
+    for n in range(mt):
+        s += St[_u(sb + S_LENS * W + la + n)] * G[_u(g + FH * W + la + n)]
     return s
 
 
@@ -463,8 +467,8 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
     la = ca - t * TW + 2
     R = np.empty(4 * NRING * W)
     K = np.empty(2 * NK * W)
-    Y = np.empty(NF * W)
-    G = np.zeros(2 * NF * W)
+    Y = np.empty(NFLUX * W)
+    G = np.zeros(2 * NFLUX * W)
     O = np.empty(5 * W)
     for jr in range(ja - 2, ja + 2):
         _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, tracer, R, jr % 4)
@@ -472,7 +476,7 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
         _coefficients_row(R, K, St, t, ny, jr % 4, (jr - 1) % 4, (jr + 1) % 4, jr % 2, jr, la, mt, k_act,
                           k_pass, mode, h_dry, strain_k, dt_prev)
     if do_y:
-        r = _y_faces(R, K, St, t, ny, ja, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G, (ja % 2) * NF * W)
+        r = _y_faces(R, K, St, t, ny, ja, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G, (ja % 2) * NFLUX * W)
         if first:
             rate_y_t[t, ja] = r
     x_lo = ca == 0 and open_x_lo
@@ -481,8 +485,8 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
         _gather_row(q, lam, kap, St, t, j + 2, ca, la, mt, h_dry, tracer, R, (j + 2) % 4)
         _coefficients_row(R, K, St, t, ny, (j + 1) % 4, j % 4, (j + 2) % 4, (j + 1) % 2, j + 1, la, mt, k_act,
                           k_pass, mode, h_dry, strain_k, dt_prev)
-        gS = (j % 2) * NF * W
-        gN = ((j + 1) % 2) * NF * W
+        gS = (j % 2) * NFLUX * W
+        gN = ((j + 1) % 2) * NFLUX * W
         if do_y:
             rate_y_t[t, j + 1] = _y_faces(R, K, St, t, ny, j + 1, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G,
                                           gN)
@@ -510,11 +514,11 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
             out += _edge_dot(St, _srow(t, ny, ny), la, mt, G, gN)
         st[ST_OUT] = out
         for f in range(4 if tracer else 3):
-            for kk in range(mt):
-                qn[f, j, _u(ca + kk)] = O[_u(f * W + la + kk)]
+            for n in range(mt):
+                qn[f, j, _u(ca + n)] = O[_u(f * W + la + n)]
         if strain_k > 0.0:
-            for kk in range(mt):
-                kap_out[j, _u(ca + kk)] = K[_u(k0 + K_K * W + la + kk)]
+            for n in range(mt):
+                kap_out[j, _u(ca + n)] = K[_u(k0 + K_K * W + la + n)]
 
 
 @njit(parallel=True, **_JIT)
@@ -524,8 +528,8 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
     """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
 
     The box is cut into strips of TW columns and each strip into ``nthreads`` blocks of rows, one task each.
-    Writes the per-row statistics (``ST_*`` of :mod:`solver.sweep` plus ``ST_OUT`` and ``ST_RATE_X``, reduced
-    over the strips into ``stats``) and the per-y-face ``max |S| L/A`` into ``rate_y[j0 .. j1]``; with
+    Writes the per-row statistics (the ``ST_*`` columns of :mod:`solver.state`, reduced over the strips into
+    ``stats``) and the per-y-face ``max |S| L/A`` into ``rate_y[j0 .. j1]``; with
     ``strain_k > 0`` the new k into ``kap_out``.  ``dt = 0`` computes only the rates (and ``qn = q``)."""
     nrows = j1 - j0
     t0 = i0 // TW
@@ -552,8 +556,8 @@ def _reduce_strips(stats_t, rate_y_t, ta, tb, j0, j1, do_y, stats, rate_y):
     for j in range(j0, j1):
         a = stats_t[ta, j]
         s = stats[j]
-        for k in range(NSTAT_ROW):
-            s[k] = a[k]
+        for f in range(NSTAT):
+            s[f] = a[f]
         for t in range(ta + 1, tb):
             b = stats_t[t, j]
             s[ST_HMIN] = min(s[ST_HMIN], b[ST_HMIN])

@@ -17,20 +17,21 @@ Face geometry ``fx[k, j, f]`` (x faces, f = 0..nx) and ``fy[k, f, i]`` (y faces,
     LEN   face length along the bed (m)
     DIST  bed distance between the centres of the two cells that share the face (m)
 
-Face fluxes ``F[j, k, f]`` (x faces) and ``G[f, k, i]`` (y faces) returned by the sweeps, in the face's
-normal/tangential frame (the component index sits in the middle so that one row of faces is one contiguous
-2-D block, which lets the vector pass of the sweeps use a single base pointer):
+Face fluxes ``F[j, c, f]`` (x faces) and ``G[f, c, i]`` (y faces), in the face's normal/tangential frame (the
+component index sits in the middle so that one row of faces is one contiguous block; the first-order row sweep
+keeps the same components in its scratch rows):
     FH, FN, FT, FL  mass, normal momentum, tangential momentum and tracer flux seen by the left (lower) cell
     FJ              normal-momentum jump: the right (upper) cell sees FN + FJ.  Zero except on faces held by
                     static Coulomb friction, where each side feels its own hydrostatic pressure (the bed takes up
                     the difference).
-    FS              ``|S| L / A`` of the face (time-step bound)
-    FX              1 where the vector pass left the face to the scalar pass (walls, faces at rest), else 0
+    FS              ``|S| L / A`` of the face (time-step bound; row sweep)
+    FX              1 where the row sweep's vector pass left the face to its scalar pass (walls, faces at rest)
 
-Packed primitives ``P[j, k, i]`` written once per stage by ``cell_coefficients`` for the vector pass:
-    PH, PU, PV, PLAM, PKG, PINVA, PWALL   depth, velocities, lambda, kappa g_z, 1/area, wall flag (0/1)
-    PSTRESS   (1 - lambda) g_z h, the effective basal normal stress per unit density (transverse shear)
-    PBAND     dead band of velocity differences, DIV_TOL (|u| + |v| + sqrt(g_z h)) (k switch, shear switch)
+Packed primitives ``P[j, k, i]`` that the second-order passes (:mod:`solver.muscl`) write once per stage for the
+transverse-shear source:
+    PU, PV    velocities
+    PSTRESS   (1 - lambda) g_z h, the effective basal normal stress per unit density
+    PBAND     dead band of velocity differences (solver.sources.dead_band)
 """
 
 H, HU, HV, HL = 0, 1, 2, 3
@@ -45,5 +46,26 @@ NFACE = 2
 FH, FN, FT, FL, FJ, FS, FX = 0, 1, 2, 3, 4, 5, 6
 NFLUX = 7
 
-PH, PU, PV, PLAM, PKG, PINVA, PWALL, PSTRESS, PBAND = 0, 1, 2, 3, 4, 5, 6, 7, 8
-NPRIM = 9
+PU, PV, PSTRESS, PBAND = 0, 1, 2, 3
+NPRIM = 4
+
+# Lateral stress (earth-pressure) modes of Material.earth_pressure, as the kernels receive them
+MODE_SWITCHING, MODE_ACTIVE, MODE_PASSIVE, MODE_ISOTROPIC = 0, 1, 2, 3
+EARTH_PRESSURE_MODES = {"switching": MODE_SWITCHING, "active": MODE_ACTIVE, "passive": MODE_PASSIVE,
+                        "isotropic": MODE_ISOTROPIC}
+
+# Dead band of the k switch and of the transverse-shear switch: a velocity difference across a cell smaller than
+# DIV_TOL (|u| + |v| + sqrt(g_z h)) counts as none (see solver.sources.dead_band)
+DIV_TOL = 1e-3
+
+# Columns of the per-row statistics ``stats[j, :]`` that every step writes:
+#   ST_HMIN     least depth of the row (negative: the step broke positivity and is retried)
+#   ST_MOVING   1 if any cell of the row has momentum
+#   ST_CHANGED  1 if any depth of the row changed
+#   ST_KE       kinetic energy per unit density, sum of h |v|^2 / 2 times the cell area (m^5/s^2)
+#   ST_ILO/IHI  first and last column holding mass (ILO > IHI: none)
+#   ST_CLIPPED  volume of round-off negative depths set to zero (m^3)
+#   ST_OUT      volume flux out of open domain edges (m^3/s; first-order row sweep)
+#   ST_RATE_X   largest |S| L / A of the row's x faces (1/s; first-order row sweep)
+ST_HMIN, ST_MOVING, ST_CHANGED, ST_KE, ST_ILO, ST_IHI, ST_CLIPPED, ST_OUT, ST_RATE_X = range(9)
+NSTAT = 9

@@ -5,7 +5,7 @@
 Scene: a fully wet square grid on a 35 deg plane (steeper than phi_bed = 29 deg, so every cell moves and no
 face is held), dry DFE (lambda = 0), depth 5 cm with 20 % random relief, walls on all edges.  For each size it
 times ``--steps`` steps (at least 20 on grids above 256^2; median of ``--repeat`` runs, JIT compile excluded by a
-warm-up run) of first order (solver.row_sweep) and second order (solver.sweep) with one thread and with all
+warm-up run) of first order (solver.row_sweep) and second order (solver.muscl) with one thread and with all
 threads, and the NumPy twin of the first-order step (solver.reference) in the same process.  The rates are whole
 runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone for the CFL
 bound and the copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 % between
@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from solver import Material, Scene, Terrain, reference, simulate
-from solver.plan import make_plan
+from solver.plan import initial_state, make_setup
 
 
 def wet_scene(n: int, seed: int = 0) -> tuple[Scene, Material]:
@@ -45,12 +45,13 @@ def numba_rate(n, order, threads, steps, repeat) -> float:
 
 def numpy_rate(n, steps, repeat) -> float:
     scene, mat = wet_scene(n)
-    p = make_plan(scene, mat, 1, None)
-    args = (p.aux, p.fx, p.fy, scene.walls, p.lam, (p.k_act, p.k_pass), p.mode, p.tanphi, p.sin_phi_int,
+    p = make_setup(scene, mat, 1)
+    state = initial_state(scene, mat, p)
+    args = (p.aux, p.fx, p.fy, scene.walls, state.lam, (p.k_act, p.k_pass), p.mode, p.tanphi, p.sin_phi_int,
             p.visc, p.h_dry, p.open_x, p.open_y)
     rates = []
     for _ in range(repeat):
-        q = p.q.copy()
+        q = state.q.copy()
         t0 = time.perf_counter()
         for _ in range(steps):
             q, _dt = reference.step(q, *args, cfl=0.8, curvature=False, transverse=True)

@@ -1,5 +1,15 @@
-"""The numba step equals its slow NumPy twin on random valid states, walls, open edges and rough DEMs."""
+"""The numba steps equal their slow NumPy twins (solver.reference) on random valid states.
 
+Two independent implementations of each scheme: the first-order row sweep keeps rings of rows in flat scratch
+blocks over strips of columns, the second-order passes store every flux; the twin is whole-array NumPy written
+from physics.md.  They must agree to rounding on every cell, for every kind of face (walls, open edges, faces
+held at rest, dry fronts), with pore-pressure transport, with k relaxing by strain, across strip boundaries and
+across the row blocks of several threads; the step's statistics must describe the state it wrote.
+"""
+
+import dataclasses
+
+import numba
 import numpy as np
 import pytest
 from hypothesis import assume, given, settings
@@ -7,8 +17,10 @@ from hypothesis import strategies as st
 
 from solver import Material, Scene, Terrain
 from solver import reference as ref
-from solver.plan import make_plan
-from solver.simulation import _advance, _fluxes
+from solver.plan import initial_state, make_setup
+from solver.row_sweep import TW
+from solver.state import H, HL, HU, HV, ST_CHANGED, ST_HMIN, ST_IHI, ST_ILO, ST_KE, ST_MOVING
+from solver.steppers import FirstOrder, SecondOrder
 
 
 def _random_case(seed, ny, nx, mode):
@@ -30,20 +42,118 @@ def _random_case(seed, ny, nx, mode):
     return sc, mat
 
 
+def _prepare(sc, mat, order, tracer, kap_prev=None, dt_prev=0.0):
+    setup = make_setup(sc, mat, order, tracer=tracer)
+    state = initial_state(sc, mat, setup)
+    if tracer:
+        state.lam[:] = np.random.default_rng(1).uniform(0.0, 0.9, size=state.lam.shape)
+        state.q[HL] = state.q[H] * state.lam
+    if kap_prev is not None:
+        state.kap[:] = kap_prev
+    state.dt_prev = dt_prev
+    return setup, state
+
+
+def _twin_args(setup, state):
+    s = setup
+    return dict(aux=s.aux, fx=s.fx, fy=s.fy, wall=s.wall.astype(bool), lam=state.lam, material_k=(s.k_act, s.k_pass),
+                mode=s.mode, tanphi=s.tanphi, sin_phi_int=s.sin_phi_int, visc=s.visc, h_dry=s.h_dry,
+                open_x=s.open_x, open_y=s.open_y, curvature=s.curvature, transverse=s.transverse, tracer=s.tracer,
+                kap_prev=state.kap.copy(), strain_k=s.k_strain, dt_prev=state.dt_prev, h_tol=s.h_tol)
+
+
+def _assert_state(qn, q_ref, fields):
+    scale = max(1e-12, np.abs(q_ref[:fields]).max())
+    np.testing.assert_allclose(qn[:fields], q_ref[:fields], rtol=0, atol=1e-12 * scale)
+
+
+def _assert_stats(stats, q0, q_ref, area, wall):
+    """The row statistics describe the twin's new state: least depth's sign, motion, change, extent, energy."""
+    h, mx, my = q_ref[H], q_ref[HU], q_ref[HV]
+    np.testing.assert_array_equal(stats[:, ST_HMIN] >= 0.0, h.min(axis=1) >= 0.0)
+    moving = ((mx != 0.0) | (my != 0.0)) & ~wall
+    np.testing.assert_array_equal(stats[:, ST_MOVING] != 0.0, moving.any(axis=1))
+    changed = np.abs(h - q0[H]) > 1e-12 * max(1e-12, np.abs(q0[H]).max())
+    assert np.all(stats[changed.any(axis=1), ST_CHANGED] != 0.0)
+    rows = (h > 0.0).any(axis=1)
+    np.testing.assert_array_equal(stats[:, ST_IHI] >= 0, rows)
+    cols = np.arange(h.shape[1])
+    np.testing.assert_array_equal(stats[rows, ST_ILO], [cols[r > 0.0].min() for r in h[rows]])
+    np.testing.assert_array_equal(stats[rows, ST_IHI], [cols[r > 0.0].max() for r in h[rows]])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ke = np.where(moving, 0.5 * (mx ** 2 + my ** 2) / np.where(moving, h, 1.0), 0.0) * area
+    np.testing.assert_allclose(stats[:, ST_KE], ke.sum(axis=1), rtol=1e-10, atol=1e-14 * max(ke.max(), 1e-300))
+
+
+def _first_order_both(sc, mat, tracer=False, kap_prev=None, dt_prev=0.0, threads=1):
+    setup, state = _prepare(sc, mat, 1, tracer, kap_prev, dt_prev)
+    q0 = state.q.copy()
+    q_ref, dt, rate_ref, kap_ref = ref.step(q0, cfl=0.8, details=True, **_twin_args(setup, state))
+    stepper = FirstOrder(setup, state)
+    box = (0, *setup.shape[:1], 0, setup.shape[1])
+    old = numba.get_num_threads()
+    numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    try:
+        _, _, rate = stepper.advance(box, dt if rate_ref > 0.0 else 0.0)
+    finally:
+        numba.set_num_threads(old)
+    return setup, stepper, q0, q_ref, rate_ref, rate, kap_ref
+
+
+def _check_first_order(sc, mat, **kw):
+    setup, stepper, q0, q_ref, rate_ref, rate, kap_ref = _first_order_both(sc, mat, **kw)
+    if rate_ref == 0.0:         # nothing to do on an all-dry grid (hypothesis draws some)
+        return setup, stepper, kap_ref
+    assert rate == pytest.approx(rate_ref, rel=1e-12)
+    _assert_state(stepper.qn, q_ref, setup.fields)
+    _assert_stats(stepper.stats, q0, q_ref, sc.terrain.cell_area, sc.walls)
+    return setup, stepper, kap_ref
+
+
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**31), st.integers(1, 9), st.integers(2, 11),
-       st.sampled_from(["switching", "active", "passive", "isotropic"]))
-def test_first_order_step_equals_numpy_twin(seed, ny, nx, mode):
+       st.sampled_from(["switching", "active", "passive", "isotropic"]), st.booleans())
+def test_first_order_step_equals_numpy_twin(seed, ny, nx, mode, tracer):
     sc, mat = _random_case(seed, ny, nx, mode)
-    p = make_plan(sc, mat, 1, None)
-    box = (0, ny, 0, nx)
-    rate = _fluxes(p, p.q, box, 1)
-    assume(rate > 0.0)     # nothing to do on an all-dry grid
-    dt = 0.8 / rate
-    _advance(p, box, 1, dt, True)
-    q_ref, dt_ref = ref.step(p.q, p.aux, p.fx, p.fy, sc.walls, p.lam, (p.k_act, p.k_pass), p.mode, p.tanphi,
-                             p.sin_phi_int, p.visc, p.h_dry, p.open_x, p.open_y, cfl=0.8, curvature=p.curvature,
-                             transverse=p.transverse)
-    assert dt == pytest.approx(dt_ref, rel=1e-12)
-    scale = max(1e-12, np.abs(q_ref[:3]).max())
-    np.testing.assert_allclose(p.qn[:3], q_ref[:3], rtol=0, atol=1e-12 * scale)
+    _check_first_order(sc, mat, tracer=tracer)
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_first_order_across_strips_and_threads(threads):
+    """A grid three strips wide and 13 rows deep, split into row blocks when two threads run."""
+    sc, mat = _random_case(7, 13, 2 * TW + 37, "switching")
+    _check_first_order(sc, mat, tracer=True, threads=threads)
+
+
+def test_first_order_k_strain():
+    """k relaxing with strain reads the previous step's k and the previous dt, as the twin does."""
+    sc, mat0 = _random_case(3, 6, 40, "switching")
+    mat = dataclasses.replace(mat0, k_strain=0.05)
+    kap_prev = np.random.default_rng(5).uniform(0.8, 4.0, size=sc.depth.shape)
+    setup, stepper, kap_ref = _check_first_order(sc, mat, kap_prev=kap_prev, dt_prev=2e-3)
+    moving = (stepper.qn[HU] != 0.0) | (stepper.qn[HV] != 0.0)
+    np.testing.assert_allclose(stepper.kap_next[moving], kap_ref[moving], rtol=1e-12)
+    k = stepper.kap_next
+    assert np.any((k != 1.0) & (k != setup.k_act) & (k != setup.k_pass))   # relaxation did something
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 8), st.integers(3, 11),
+       st.sampled_from(["switching", "active", "passive", "isotropic"]), st.booleans(), st.booleans())
+def test_second_order_step_equals_numpy_twin(seed, ny, nx, mode, tracer, strain):
+    sc, mat = _random_case(seed, ny, nx, mode)
+    kap_prev = None
+    if strain:
+        mat = dataclasses.replace(mat, k_strain=0.05)
+        kap_prev = np.random.default_rng(seed % 7).uniform(0.8, 4.0, size=sc.depth.shape)
+    setup, state = _prepare(sc, mat, 2, tracer, kap_prev, 2e-3 if strain else 0.0)
+    q0 = state.q.copy()
+    q_ref, dt, rate_ref = ref.step_muscl(q0, cfl=0.8, **_twin_args(setup, state))
+    assume(rate_ref > 0.0)
+    stepper = SecondOrder(setup, state)
+    box = (0, setup.shape[0], 0, setup.shape[1])
+    rate = stepper.fluxes(state.q, box)
+    assert rate == pytest.approx(rate_ref, rel=1e-12)
+    _, ok, _ = stepper.advance(box, dt, fluxes_known=True)
+    assume(ok)      # a step the stepper would retry at half dt
+    _assert_state(stepper.qn, q_ref, setup.fields)

@@ -1,0 +1,340 @@
+r"""The second-order step: MUSCL-minmod face states and Heun's two-stage Runge-Kutta, as passes over the box.
+
+One stage of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3) is
+
+1. :func:`cell_coefficients` - velocities, the lateral stress coefficient k_ap of every wet cell
+   (:func:`solver.sources.lateral_stress_k`), ``kg = kappa g_z``, and the packed primitives ``P`` that the
+   transverse-shear source reads;
+2. :func:`x_fluxes`, :func:`y_fluxes` - on every face of the active box, :func:`solver.faces.face_flux` with
+   minmod-limited face states: the static Coulomb hold, HLLC, reflective walls and outflow-only edges; each
+   returns per row the largest ``|S| L / A`` that sets the time step.  Which faces are held is decided once per
+   step, from the state at its start (``held``), and reused by the second stage, so an intermediate stage cannot
+   unlock a deposit that the step began with at rest;
+3. :func:`update` - the conservative update ``U -= dt/A sum(L F)`` followed, in the last stage, by the sources of
+   :mod:`solver.sources` (gravity along the bed, then transverse shear, basal Coulomb friction with the
+   centripetal load and pore-fluid viscosity as one impulse that stops the flow and never reverses it).
+
+Heun's step is ``q* = q + dt L(q)`` (no sources), ``q_new = q/2 + (q* + dt L(q*))/2`` followed by the sources.
+The first-order step is :mod:`solver.row_sweep`; both equal their NumPy twins in :mod:`solver.reference`.
+
+Every loop covers only the active box ``[j0, j1) x [i0, i1)`` that holds all mass plus a margin: dry terrain
+costs nothing.  Loops are written as ``range(m)`` plus an offset (numba keeps a wrap-around test on signed
+starts, which blocks vectorisation) and kernels use ``error_model="numpy"``.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from .faces import face_flux
+from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
+                      gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
+                      pore_fluid_viscous, stopping_impulse, transverse_shear, wave_coefficient)
+from .state import (CXX, CYY, DIST, FH, FJ, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, MODE_ACTIVE,
+                    MODE_PASSIVE, MODE_SWITCHING, NFLUX, PBAND, PSTRESS, PU, PV, ST_CHANGED, ST_CLIPPED, ST_HMIN,
+                    ST_IHI, ST_ILO, ST_KE, ST_MOVING)
+
+_JIT = dict(cache=True, error_model="numpy")
+
+
+@njit(parallel=True, **_JIT)
+def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg, vel, P,
+                      fx, fy, strain_k, dt_prev):
+    """k_ap, ``kg = ((1 - lambda) k_ap + lambda) g_z`` and the velocity ``vel = (u, v)`` of every cell of the box
+    (zero below the dry threshold), and the packed primitives ``P`` (u, v, effective stress, dead band) that the
+    transverse shear of :func:`update` reads.
+
+    The divergence uses only wet, non-wall neighbours (a dry neighbour has no velocity, and counting it would
+    make every spreading front look compressive); its sign alone matters, outside the dead band of
+    :func:`solver.sources.dead_band`.  With a mobilisation strain ``strain_k > 0`` k relaxes towards its target
+    (:func:`solver.sources.mobilised_k`) over ``dt = dt_prev``, the last step (0 in a second Runge-Kutta stage,
+    which keeps the step's k).  A cell at rest has k = 1.
+    """
+    ny, nx = q.shape[1], q.shape[2]
+    # velocities first (one division per cell), so that the divergence below divides nothing
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            h = q[H, j, i]
+            wet = h > h_dry
+            u = q[HU, j, i] / h if wet else 0.0
+            v = q[HV, j, i] / h if wet else 0.0
+            vel[0, j, i] = u
+            vel[1, j, i] = v
+            P[j, PU, i] = u
+            P[j, PV, i] = v
+            P[j, PSTRESS, i] = effective_normal_stress(lam[j, i], aux[GZ, j, i], h)
+            P[j, PBAND, i] = dead_band(u, v, aux[GZ, j, i], h)
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            h = q[H, j, i]
+            u = vel[0, j, i]
+            v = vel[1, j, i]
+            k = 1.0
+            if mode == MODE_ACTIVE:
+                k = k_act
+            elif mode == MODE_PASSIVE:
+                k = k_pass
+            elif mode == MODE_SWITCHING and h > h_dry and (u != 0.0 or v != 0.0):
+                ue = u
+                uw = u
+                vn = v
+                vs = v
+                if i + 1 < nx and wall[j, i + 1] == 0 and q[H, j, i + 1] > h_dry:
+                    ue = vel[0, j, i + 1]
+                if i >= 1 and wall[j, i - 1] == 0 and q[H, j, i - 1] > h_dry:
+                    uw = vel[0, j, i - 1]
+                if j + 1 < ny and wall[j + 1, i] == 0 and q[H, j + 1, i] > h_dry:
+                    vn = vel[1, j + 1, i]
+                if j >= 1 and wall[j - 1, i] == 0 and q[H, j - 1, i] > h_dry:
+                    vs = vel[1, j - 1, i]
+                k = lateral_stress_k((ue - uw) + (vn - vs), P[j, PBAND, i], k_act, k_pass)
+                if strain_k > 0.0:
+                    rate = abs((ue - uw) / (fx[DIST, j, i] + fx[DIST, j, i + 1])
+                               + (vn - vs) / (fy[DIST, j, i] + fy[DIST, j + 1, i]))
+                    k = mobilised_k(k, kap[j, i], rate, dt_prev, strain_k)
+            kap[j, i] = k
+            kg[j, i] = wave_coefficient(k, lam[j, i], aux[GZ, j, i])
+
+
+@njit(parallel=True, **_JIT)
+def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, reuse_held, j0, j1, i0, i1,
+             held, F, rowmax):
+    """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f)."""
+    nx = q.shape[2]
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        smax = 0.0
+        for ff in range(i1 + 1 - i0):
+            f = np.int64(i0 + ff)
+            iL = f - 1
+            iR = f
+            inL = iL >= 0 and wall[j, iL] == 0
+            inR = iR < nx and wall[j, iR] == 0
+            if not inL and not inR:
+                for c in range(NFLUX):
+                    F[j, c, f] = 0.0
+                continue
+            hL = unL = utL = lamL = kgL = gnL = fricL = 0.0
+            hR = unR = utR = lamR = kgR = gnR = fricR = 0.0
+            w = 0.0
+            if inL:
+                hL, unL, utL = q[H, j, iL], vel[0, j, iL], vel[1, j, iL]
+                lamL, kgL, gnL = lam[j, iL], kg[j, iL], aux[GX, j, iL]
+                fricL = (1.0 - lamL) * tanphi * aux[GZ, j, iL]
+                w = aux[INVA, j, iL]
+            if inR:
+                hR, unR, utR = q[H, j, iR], vel[0, j, iR], vel[1, j, iR]
+                lamR, kgR, gnR = lam[j, iR], kg[j, iR], aux[GX, j, iR]
+                fricR = (1.0 - lamR) * tanphi * aux[GZ, j, iR]
+                w = max(w, aux[INVA, j, iR])
+            w *= fx[LEN, j, f]
+            hLL, uLL, vLL, hRR, uRR, vRR = hL, unL, utL, hR, unR, utR
+            if iL >= 1 and wall[j, iL - 1] == 0:
+                hLL, uLL, vLL = q[H, j, iL - 1], vel[0, j, iL - 1], vel[1, j, iL - 1]
+            if iR + 1 < nx and wall[j, iR + 1] == 0:
+                hRR, uRR, vRR = q[H, j, iR + 1], vel[0, j, iR + 1], vel[1, j, iR + 1]
+            fh, fn, ft, fl, fj, s, hold = face_flux(
+                inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
+                inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
+                fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, True, reuse_held, held[j, f] != 0,
+                h_dry)
+            held[j, f] = hold
+            F[j, FH, f] = fh
+            F[j, FN, f] = fn
+            F[j, FT, f] = ft
+            F[j, FL, f] = fl
+            F[j, FJ, f] = fj
+            smax = max(smax, s * w)
+        rowmax[j] = smax
+
+
+@njit(parallel=True, **_JIT)
+def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, reuse_held, j0, j1, i0, i1,
+             held, G, rowmax):
+    """Fluxes through y faces f = j0 .. j1 of columns i0 .. i1-1 (face f lies between rows f-1 and f).
+
+    The normal component is v (``HV``) and the tangential one u (``HU``); otherwise as :func:`x_fluxes`.
+    """
+    ny = q.shape[1]
+    for ff in prange(j1 + 1 - j0):
+        f = np.int64(j0 + ff)
+        jL = f - 1
+        jR = f
+        smax = 0.0
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            inL = jL >= 0 and wall[jL, i] == 0
+            inR = jR < ny and wall[jR, i] == 0
+            if not inL and not inR:
+                for c in range(NFLUX):
+                    G[f, c, i] = 0.0
+                continue
+            hL = unL = utL = lamL = kgL = gnL = fricL = 0.0
+            hR = unR = utR = lamR = kgR = gnR = fricR = 0.0
+            w = 0.0
+            if inL:
+                hL, utL, unL = q[H, jL, i], vel[0, jL, i], vel[1, jL, i]
+                lamL, kgL, gnL = lam[jL, i], kg[jL, i], aux[GY, jL, i]
+                fricL = (1.0 - lamL) * tanphi * aux[GZ, jL, i]
+                w = aux[INVA, jL, i]
+            if inR:
+                hR, utR, unR = q[H, jR, i], vel[0, jR, i], vel[1, jR, i]
+                lamR, kgR, gnR = lam[jR, i], kg[jR, i], aux[GY, jR, i]
+                fricR = (1.0 - lamR) * tanphi * aux[GZ, jR, i]
+                w = max(w, aux[INVA, jR, i])
+            w *= fy[LEN, f, i]
+            hLL, uLL, vLL, hRR, uRR, vRR = hL, unL, utL, hR, unR, utR
+            if jL >= 1 and wall[jL - 1, i] == 0:
+                hLL, vLL, uLL = q[H, jL - 1, i], vel[0, jL - 1, i], vel[1, jL - 1, i]
+            if jR + 1 < ny and wall[jR + 1, i] == 0:
+                hRR, vRR, uRR = q[H, jR + 1, i], vel[0, jR + 1, i], vel[1, jR + 1, i]
+            fh, fn, ft, fl, fj, s, hold = face_flux(
+                inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
+                inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
+                fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, True, reuse_held, held[f, i] != 0,
+                h_dry)
+            held[f, i] = hold
+            G[f, FH, i] = fh
+            G[f, FN, i] = fn
+            G[f, FT, i] = ft
+            G[f, FL, i] = fl
+            G[f, FJ, i] = fj
+            smax = max(smax, s * w)
+        rowmax[f] = smax
+
+
+@njit(inline="always", **_JIT)
+def _resist(m, dt_force):
+    """Impulse that reduces |m| by dt_force and never past zero."""
+    return 0.0 if abs(m) <= dt_force else (m - dt_force if m > 0.0 else m + dt_force)
+
+
+@njit(parallel=True, **_JIT)
+def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, h_dry, h_tol,
+           sources, do_y, curvature, transverse, tracer, j0, j1, i0, i1, stats):
+    r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
+
+    ``a = 0, qs = q0`` without sources is Heun's first stage; ``a = 1/2, qs = q0 + dt L(q0)`` with sources
+    closes the step.  The sources are those of :mod:`solver.sources`; transverse shear takes the gradients of the
+    stage state ``qs`` (packed in ``P`` by :func:`cell_coefficients`).
+
+    Writes per-row statistics into ``stats`` (the ``ST_*`` columns of :mod:`solver.state`).  Depths within
+    ``h_tol`` below zero (round-off of a cell that drains exactly) are set to zero and their volume recorded.
+    """
+    ny, nx = q0.shape[1], q0.shape[2]
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        hmin = np.inf
+        moving = 0.0
+        changed = 0.0
+        ke = 0.0
+        ilo = nx
+        ihi = -1
+        clipped = 0.0
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            if wall[j, i] != 0:
+                continue
+            inva = aux[INVA, j, i]
+            Lw = fx[LEN, j, i]
+            Le = fx[LEN, j, i + 1]
+            hs = qs[H, j, i]
+            Ps = 0.5 * kg[j, i] * hs * hs
+            dh = flux_difference(Le, F[j, FH, i + 1], Lw, F[j, FH, i])
+            dmx = normal_momentum_difference(Le, F[j, FN, i + 1], Lw, F[j, FN, i], F[j, FJ, i], Ps)
+            dmy = flux_difference(Le, F[j, FT, i + 1], Lw, F[j, FT, i])
+            dl = 0.0
+            if tracer:
+                dl = flux_difference(Le, F[j, FL, i + 1], Lw, F[j, FL, i])
+            if do_y:
+                Ls = fy[LEN, j, i]
+                Ln = fy[LEN, j + 1, i]
+                dh += flux_difference(Ln, G[j + 1, FH, i], Ls, G[j, FH, i])
+                dmy += normal_momentum_difference(Ln, G[j + 1, FN, i], Ls, G[j, FN, i], G[j, FJ, i], Ps)
+                dmx += flux_difference(Ln, G[j + 1, FT, i], Ls, G[j, FT, i])
+                if tracer:
+                    dl += flux_difference(Ln, G[j + 1, FL, i], Ls, G[j, FL, i])
+            c = dt * inva
+            b = 1.0 - a
+            h = a * q0[H, j, i] + b * (hs - c * dh)
+            mx = a * q0[HU, j, i] + b * (qs[HU, j, i] - c * dmx)
+            my = a * q0[HV, j, i] + b * (qs[HV, j, i] - c * dmy)
+            hl = 0.0
+            if tracer:
+                hl = a * q0[HL, j, i] + b * (qs[HL, j, i] - c * dl)
+            if h < 0.0 and h > -h_tol:
+                clipped -= h / inva
+                h = 0.0
+                hl = 0.0
+            hmin = min(hmin, h)
+            if h <= h_dry:
+                mx = 0.0
+                my = 0.0
+            elif sources:
+                mx = gravity_along_bed(mx, aux[GX, j, i], h, dt)
+                my = gravity_along_bed(my, aux[GY, j, i], h, dt)
+                lm = lam[j, i]
+                if transverse:
+                    # central differences of the stage state (one-sided next to walls and edges)
+                    pc = P[j, PSTRESS, i]
+                    uc = P[j, PU, i]
+                    vc = P[j, PV, i]
+                    band = P[j, PBAND, i]
+                    if do_y:
+                        pn = pc
+                        ps = pc
+                        un = uc
+                        us = uc
+                        if j + 1 < ny and wall[j + 1, i] == 0:
+                            pn = P[j + 1, PSTRESS, i]
+                            un = P[j + 1, PU, i]
+                        if j >= 1 and wall[j - 1, i] == 0:
+                            ps = P[j - 1, PSTRESS, i]
+                            us = P[j - 1, PU, i]
+                        mx = transverse_shear(mx, dt, sin_phi_int, kap[j, i], h,
+                                              abs(pn - ps) / (fy[DIST, j, i] + fy[DIST, j + 1, i]), un - us, band)
+                    pe = pc
+                    pw = pc
+                    ve = vc
+                    vw = vc
+                    if i + 1 < nx and wall[j, i + 1] == 0:
+                        pe = P[j, PSTRESS, i + 1]
+                        ve = P[j, PV, i + 1]
+                    if i >= 1 and wall[j, i - 1] == 0:
+                        pw = P[j, PSTRESS, i - 1]
+                        vw = P[j, PV, i - 1]
+                    my = transverse_shear(my, dt, sin_phi_int, kap[j, i], h,
+                                          abs(pe - pw) / (fx[DIST, j, i] + fx[DIST, j, i + 1]), ve - vw, band)
+                m = math.sqrt(mx * mx + my * my)
+                load = aux[GZ, j, i]
+                if curvature:
+                    load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], mx / h, my / h)
+                res = basal_coulomb(lm, load, h, tanphi)
+                if visc > 0.0:
+                    res += pore_fluid_viscous(visc, m, h)
+                mx, my = stopping_impulse(mx, my, m, dt, res)
+            qn[H, j, i] = h
+            qn[HU, j, i] = mx
+            qn[HV, j, i] = my
+            if tracer:
+                qn[HL, j, i] = hl
+            if mx != 0.0 or my != 0.0:
+                moving = 1.0
+                ke += 0.5 * (mx * mx + my * my) / h / inva
+            if h != q0[H, j, i]:
+                changed = 1.0
+            if h > 0.0:
+                ilo = min(ilo, i)
+                ihi = max(ihi, i)
+        stats[j, ST_HMIN] = hmin
+        stats[j, ST_MOVING] = moving
+        stats[j, ST_CHANGED] = changed
+        stats[j, ST_KE] = ke
+        stats[j, ST_ILO] = ilo
+        stats[j, ST_IHI] = ihi
+        stats[j, ST_CLIPPED] = clipped

@@ -1,0 +1,145 @@
+r"""The pointwise physics of one cell: lateral stress, flux balance and source terms, each written once.
+
+Every kernel that advances the debris-flow equations (the first-order row sweep of :mod:`solver.row_sweep`, the
+second-order passes of :mod:`solver.muscl`) calls these functions; the loops own the stencils (which neighbours,
+which distances, walls and edges) and these own the maths.  They take and return plain numbers, are inlined
+(``inline="always"``) and contain selects only, so a loop that calls them still vectorises.  Section numbers
+refer to ``physics.md``.
+
+Lateral stress (sec. 3)
+    :func:`lateral_stress_k` (the k switch by the sign of div v, with its dead band :func:`dead_band`),
+    :func:`mobilised_k` (an option beyond the paper: k follows its target over a mobilisation strain),
+    :func:`wave_coefficient` (``kappa g_z`` of the gravity-wave speed ``c = sqrt(kappa g_z h)``).
+
+Flux balance (sec. 2)
+    :func:`flux_difference` and :func:`normal_momentum_difference`: what flows out of a cell minus what flows in
+    through its two faces along one direction, per unit time, with the pressure correction of a cell whose two
+    faces differ in length and the jump of a face held by static friction.
+
+Sources (sec. 4), applied after the conservative update as one fractional step
+    :func:`gravity_along_bed` ``g_x h``; then the resistances, each an impulse that slows the flow and never
+    reverses it: :func:`transverse_shear` ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)``,
+    :func:`basal_coulomb` ``(1-lambda) (g_z + a_n) h tan(phi_bed)`` with the centripetal load
+    :func:`centripetal_load` ``a_n = max(0, C_xx u^2 + C_yy v^2)``, :func:`pore_fluid_viscous`
+    ``2 v_f mu |v| / (rho h)``, brought together by :func:`stopping_impulse`.
+
+A term a scene does not need is not called: the loops test ``curvature``, ``transverse``, ``visc > 0`` (a
+run-wide constant, so the branch costs nothing per cell).
+"""
+
+import math
+
+from numba import njit
+
+from .state import DIV_TOL
+
+_PURE = dict(inline="always", cache=True, error_model="numpy")
+
+
+@njit(**_PURE)
+def dead_band(u, v, gz, h):
+    """``DIV_TOL (|u| + |v| + sqrt(g_z h))``: the velocity difference across a cell that counts as none.
+
+    Without it round-off and the exponentially small tails of first-order waves flip k between its active and
+    passive values (a factor of 4-7 in the pressure), and each flip launches a real pressure wave.
+    """
+    return DIV_TOL * (abs(u) + abs(v) + math.sqrt(gz * h))
+
+
+@njit(**_PURE)
+def lateral_stress_k(div, band, k_act, k_pass):
+    """k_ap by the sign of the velocity divergence ``div`` (Iverson & Denlinger 2001): active where the flow
+    extends, passive where it compresses, 1 inside the dead band ``band``."""
+    return k_act if div > band else (k_pass if div < -band else 1.0)
+
+
+@njit(**_PURE)
+def mobilised_k(k_target, k_prev, strain_rate, dt_prev, strain_k):
+    """``k_t + (k_prev - k_t) exp(-|div v| dt / strain_k)``: k relaxing towards its target as the material
+    deforms, passive resistance being mobilised over a finite strain rather than at once."""
+    return k_target + (k_prev - k_target) * math.exp(-strain_rate * dt_prev / strain_k)
+
+
+@njit(**_PURE)
+def wave_coefficient(k, lam, gz):
+    """``kappa g_z = ((1 - lambda) k_ap + lambda) g_z``: the pore fluid carries an isotropic share lambda of the
+    bed-normal load, the grains the rest with lateral stress k_ap."""
+    return ((1.0 - lam) * k + lam) * gz
+
+
+@njit(**_PURE)
+def effective_normal_stress(lam, gz, h):
+    """``(1 - lambda) g_z h``: the basal normal stress the grains carry, per unit density."""
+    return (1.0 - lam) * gz * h
+
+
+@njit(**_PURE)
+def flux_difference(len_hi, flux_hi, len_lo, flux_lo):
+    """``L_hi F_hi - L_lo F_lo``: net outflow through the two faces of a cell along one direction."""
+    return len_hi * flux_hi - len_lo * flux_lo
+
+
+@njit(**_PURE)
+def normal_momentum_difference(len_hi, flux_hi, len_lo, flux_lo, jump_lo, pressure):
+    """Net outflow of momentum normal to the two faces, ``L_hi F_hi - L_lo (F_lo + J_lo) - P (L_hi - L_lo)``.
+
+    ``J_lo`` is the jump of the lower face as the upper cell sees it (non-zero only on a face held by static
+    friction); the last term is the pressure ``P = kappa g_z h^2 / 2`` of the cell on the difference of its face
+    lengths, which keeps a lake at rest on a mapped grid.
+    """
+    return len_hi * flux_hi - len_lo * (flux_lo + jump_lo) - pressure * (len_hi - len_lo)
+
+
+@njit(**_PURE)
+def gravity_along_bed(m, g, h, dt):
+    """Momentum after the impulse of the along-bed gravity component ``g`` over dt."""
+    return m + dt * g * h
+
+
+@njit(**_PURE)
+def resist(m, dt_force):
+    """Impulse that reduces ``|m|`` by ``dt_force`` and never past zero."""
+    return 0.0 if abs(m) <= dt_force else (m - dt_force if m > 0.0 else m + dt_force)
+
+
+@njit(**_PURE)
+def transverse_shear(m, dt, sin_phi_int, k, h, stress_gradient, shear, band):
+    """Momentum after transverse shear on bed-normal planes: ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)``
+    over dt, where the velocity difference across the cell ``shear`` exceeds the dead band.
+
+    The paper's ``-sgn(du/dy)`` factor makes the term resist the shear of a flow that is faster where it is
+    deeper; its magnitude is applied as a resistance, so that it can stop the flow but never drive it.
+    """
+    force = dt * sin_phi_int * k * h
+    return resist(m, force * stress_gradient if abs(shear) > band else 0.0)
+
+
+@njit(**_PURE)
+def centripetal_load(gz, cxx, cyy, u, v):
+    """Bed-normal load ``g_z + a_n`` with ``a_n = max(0, C_xx u^2 + C_yy v^2)``: a concave bend presses the flow
+    onto the bed, a convex one never makes the load negative."""
+    return gz + max(0.0, cxx * u * u + cyy * v * v)
+
+
+@njit(**_PURE)
+def basal_coulomb(lam, load, h, tan_phi_bed):
+    """Basal Coulomb resistance ``(1 - lambda) load h tan(phi_bed)``, reduced by the pore pressure."""
+    return (1.0 - lam) * load * h * tan_phi_bed
+
+
+@njit(**_PURE)
+def pore_fluid_viscous(visc, speed_h, h):
+    """Pore-fluid viscous resistance ``2 v_f mu |v| / (rho h)``; ``visc = 2 v_f mu / rho`` and ``speed_h = h |v|``."""
+    return visc * speed_h / (h * h)
+
+
+@njit(**_PURE)
+def stopping_impulse(mx, my, m, dt, resistance):
+    """Momentum ``(mx, my)`` of magnitude ``m`` after the resistance (per unit area, along the velocity) acting
+    over dt: the speed falls by ``dt resistance / h`` and stops at zero, never reversing.  Returns ``(mx, my)``;
+    a cell at rest stays at rest."""
+    m_new = m - dt * resistance
+    r = m_new / (m if m > 0.0 else 1.0)
+    moving = m > 0.0
+    return ((mx * r if m_new > 0.0 else 0.0) if moving else mx,
+            (my * r if m_new > 0.0 else 0.0) if moving else my)

@@ -1,0 +1,204 @@
+"""Steppers: one time step of a scheme over the active box, each with its own time-step policy.
+
+With ``rate = max_faces(|S| L/A)_x + max_faces(|S| L/A)_y`` of the state a step starts from (``physics.md``
+sec. 6), the time step is ``dt = cfl / rate``: the paper's ``max(|v| + c) dt / dx = cfl`` on a 1-D grid and, in
+2-D, the sum over the two directions that keeps the unsplit first-order update positive.
+
+* :class:`FirstOrder` (:mod:`solver.row_sweep`) computes fluxes and update in one sweep, so it takes dt from the
+  rate of the previous step's state and gets this step's rate back: a step whose own Courant number
+  ``dt rate`` came out above ``CFL_MAX`` is redone at ``cfl / rate`` (Clawpack's ``cfl_desired`` / ``cfl_max``
+  policy), so every accepted step satisfies the positivity bound.
+* :class:`SecondOrder` (:mod:`solver.muscl`) computes the fluxes first and takes exactly that dt.
+
+Either retries a step with half the time step if its update would make a depth negative (a wave-speed estimate
+that was too low).  The public API: :meth:`advance` (one trial step of a given length into the stepper's
+output, the state untouched), :meth:`accept` (make it the state), :meth:`step` (the policy: choose dt, advance,
+redo, accept).  After a step, :attr:`stats` holds the per-row statistics (``ST_*`` of :mod:`solver.state`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from .box import copy_box
+from .muscl import cell_coefficients, update, x_fluxes, y_fluxes
+from .plan import Setup, State
+from .row_sweep import n_strips, pack_static, step_rows
+from .state import FH, LEN, NFLUX, NPRIM, NSTAT, ST_HMIN, ST_OUT, ST_RATE_X
+
+CFL_MAX = 1.0   # a first-order step whose own Courant number came out above this is redone
+MAX_HALVINGS = 40
+
+
+class FirstOrder:
+    """The paper's first-order Godunov step with sources, by the row sweep."""
+
+    stages = 1
+
+    def __init__(self, setup: Setup, state: State, cfl: float = 0.8):
+        ny, nx = setup.shape
+        self.setup, self.state, self.cfl = setup, state, cfl
+        self.static = pack_static(setup.aux, setup.fx, setup.fy, setup.wall)
+        self.qn = state.q.copy()
+        self.stats = np.zeros((ny, NSTAT))
+        self.rate_y = np.zeros(ny + 1)
+        self.stats_t = np.zeros((n_strips(nx), ny, NSTAT))
+        self.rate_y_t = np.zeros((n_strips(nx), ny + 1))
+        self.kap_next = np.ones((ny, nx)) if setup.k_strain > 0.0 else np.ones((1, 1))
+        self.rate_prev = None
+        self.cfl_retries = 0            # steps redone because their Courant number came out above CFL_MAX
+        self.positivity_retries = 0     # steps retried at half dt because a depth went negative
+
+    def advance(self, box, dt: float):
+        """One step of length dt from the state into :attr:`qn`; returns ``(outflow volume, positivity ok,
+        rate of the state)``.  ``dt = 0`` computes only the rate."""
+        s, q, p = self.setup, self.state, self
+        j0, j1, i0, i1 = box
+        step_rows(q.q, p.qn, q.lam, q.kap, p.kap_next, p.static, s.k_act, s.k_pass, s.mode, s.tanphi,
+                  s.sin_phi_int, s.visc, s.h_dry, s.h_tol, s.open_x[0], s.open_x[1], s.open_y[0], s.open_y[1],
+                  s.do_y, s.curvature, s.transverse, s.tracer, s.k_strain, q.dt_prev, dt, j0, j1, i0, i1,
+                  numba.get_num_threads(), p.stats_t, p.rate_y_t, p.stats, p.rate_y)
+        st = p.stats[j0:j1]
+        rate = float(st[:, ST_RATE_X].max()) + (float(p.rate_y[j0:j1 + 1].max()) if s.do_y else 0.0)
+        return dt * float(st[:, ST_OUT].sum()), float(st[:, ST_HMIN].min()) >= 0.0, rate
+
+    def rate(self, box) -> float:
+        """``max(|S| L/A)_x + max(|S| L/A)_y`` of the state."""
+        return self.advance(box, 0.0)[2]
+
+    def accept(self, box, dt: float) -> None:
+        j0, j1, i0, i1 = box
+        copy_box(self.qn, self.state.q, j0, j1, i0, i1, self.setup.fields)
+        if self.setup.k_strain > 0.0:
+            self.state.kap[j0:j1, i0:i1] = self.kap_next[j0:j1, i0:i1]
+        self.state.dt_prev = dt
+
+    def step(self, box, dt_limit: float):
+        """Choose dt (at most ``dt_limit``), advance, redo or halve as needed, accept; returns (dt, outflow)."""
+        if self.rate_prev is None:
+            self.rate_prev = self.rate(box)
+        dt = min(self.cfl / self.rate_prev if self.rate_prev > 0.0 else dt_limit, dt_limit)
+        for _ in range(MAX_HALVINGS + 1):     # at most one redo for the CFL bound, then the halvings
+            out, ok, rate = self.advance(box, dt)
+            if dt * rate > CFL_MAX:
+                self.cfl_retries += 1
+                dt = min(self.cfl / rate, dt_limit)
+            elif ok:
+                break
+            else:
+                self.positivity_retries += 1
+                dt *= 0.5
+        else:
+            raise FloatingPointError(f"depth stayed negative after {MAX_HALVINGS} halvings of the time step")
+        self.rate_prev = rate
+        self.accept(box, dt)
+        return dt, out
+
+
+class SecondOrder:
+    """MUSCL-minmod face states with Heun's two-stage Runge-Kutta step; sources after the second stage."""
+
+    stages = 2
+
+    def __init__(self, setup: Setup, state: State, cfl: float = 0.8):
+        ny, nx = setup.shape
+        self.setup, self.state, self.cfl = setup, state, cfl
+        self.qs = state.q.copy()
+        self.qn = state.q.copy()
+        self.vel = np.zeros((2, ny, nx))
+        self.P = np.zeros((ny, NPRIM, nx))
+        self.kg = np.zeros((ny, nx))
+        self.F = np.zeros((ny, NFLUX, nx + 1))
+        self.G = np.zeros((ny + 1, NFLUX, nx))
+        self.held_x = np.zeros((ny, nx + 1), np.uint8)
+        self.held_y = np.zeros((ny + 1, nx), np.uint8)
+        self.rate_x = np.zeros(ny)
+        self.rate_y = np.zeros(ny + 1)
+        self.stats = np.zeros((ny, NSTAT))
+        self.cfl_retries = 0
+        self.positivity_retries = 0
+
+    def fluxes(self, q: np.ndarray, box, reuse_held: bool = False, relax_k: bool = True) -> float:
+        """Coefficients and fluxes of the stage state ``q``; returns its rate.  ``reuse_held``: keep the faces
+        held at the start of the step; ``relax_k``: let k relax with strain over the last step."""
+        s, p = self.setup, self
+        j0, j1, i0, i1 = box
+        cell_coefficients(q, s.aux, s.wall, self.state.lam, s.k_act, s.k_pass, s.mode, s.h_dry, j0, j1, i0, i1,
+                          self.state.kap, p.kg, p.vel, p.P, s.fx, s.fy, s.k_strain,
+                          self.state.dt_prev if relax_k and not reuse_held else 0.0)
+        x_fluxes(q, p.vel, p.kg, self.state.lam, s.aux, s.fx, s.wall, s.tanphi, s.h_dry, s.open_x[0], s.open_x[1],
+                 reuse_held, j0, j1, i0, i1, p.held_x, p.F, p.rate_x)
+        rate = float(p.rate_x[j0:j1].max())
+        if s.do_y:
+            y_fluxes(q, p.vel, p.kg, self.state.lam, s.aux, s.fy, s.wall, s.tanphi, s.h_dry, s.open_y[0],
+                     s.open_y[1], reuse_held, j0, j1, i0, i1, p.held_y, p.G, p.rate_y)
+            rate += float(p.rate_y[j0:j1 + 1].max())
+        return rate
+
+    def _edge_outflow(self, box) -> float:
+        """Volume flux (m^3/s) leaving through open domain edges, from the fluxes now in F and G."""
+        s, p = self.setup, self
+        j0, j1, i0, i1 = box
+        ny, nx = s.shape
+        out = 0.0
+        if s.open_x[0] and i0 == 0:
+            out -= float(np.dot(s.fx[LEN, j0:j1, 0], p.F[j0:j1, FH, 0]))
+        if s.open_x[1] and i1 == nx:
+            out += float(np.dot(s.fx[LEN, j0:j1, nx], p.F[j0:j1, FH, nx]))
+        if s.do_y:
+            if s.open_y[0] and j0 == 0:
+                out -= float(np.dot(s.fy[LEN, 0, i0:i1], p.G[0, FH, i0:i1]))
+            if s.open_y[1] and j1 == ny:
+                out += float(np.dot(s.fy[LEN, ny, i0:i1], p.G[ny, FH, i0:i1]))
+        return out
+
+    def _update(self, q0, qs, qn, a, dt, box, sources: bool) -> bool:
+        s, p = self.setup, self
+        j0, j1, i0, i1 = box
+        update(q0, qs, qn, a, dt, p.F, p.G, s.aux, s.fx, s.fy, s.wall, self.state.lam, self.state.kap, p.kg, p.P,
+               s.tanphi, s.sin_phi_int, s.visc, s.h_dry, s.h_tol, sources, s.do_y, s.curvature, s.transverse,
+               s.tracer, j0, j1, i0, i1, p.stats)
+        return float(p.stats[j0:j1, ST_HMIN].min()) >= 0.0
+
+    def advance(self, box, dt: float, fluxes_known: bool = False):
+        """One Heun step of length dt from the state into :attr:`qn`; returns ``(outflow volume, positivity ok,
+        rate of the state)``.  ``fluxes_known``: :meth:`fluxes` of the state has just run (k already moved)."""
+        q = self.state.q
+        rate = math.nan
+        if not fluxes_known:
+            rate = self.fluxes(q, box, relax_k=False)
+        out = 0.5 * dt * self._edge_outflow(box)
+        if not self._update(q, q, self.qs, 0.0, dt, box, False):
+            return 0.0, False, rate
+        self.fluxes(self.qs, box, reuse_held=True)
+        out += 0.5 * dt * self._edge_outflow(box)
+        return out, self._update(q, self.qs, self.qn, 0.5, dt, box, True), rate
+
+    def accept(self, box, dt: float) -> None:
+        j0, j1, i0, i1 = box
+        copy_box(self.qn, self.state.q, j0, j1, i0, i1, self.setup.fields)
+        self.state.dt_prev = dt
+
+    def step(self, box, dt_limit: float):
+        """Fluxes of the state, dt = cfl / rate (at most ``dt_limit``), Heun's step, halvings if a depth would go
+        negative, accept; returns (dt, outflow)."""
+        rate = self.fluxes(self.state.q, box)
+        dt = min(self.cfl / rate if rate > 0.0 else dt_limit, dt_limit)
+        for attempt in range(MAX_HALVINGS):
+            out, ok, _ = self.advance(box, dt, fluxes_known=(attempt == 0))
+            if ok:
+                break
+            self.positivity_retries += 1
+            dt *= 0.5
+        else:
+            raise FloatingPointError(f"depth stayed negative after {MAX_HALVINGS} halvings of the time step")
+        self.accept(box, dt)
+        return dt, out
+
+
+def make_stepper(setup: Setup, state: State, cfl: float = 0.8):
+    """The stepper of ``setup.order``."""
+    return (FirstOrder if setup.order == 1 else SecondOrder)(setup, state, cfl)
