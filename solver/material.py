@@ -13,15 +13,53 @@ def _check_range(name: str, value: float, lo: float, hi: float, lo_open=False, h
     bad = not math.isfinite(value) or value < lo or value > hi or (lo_open and value == lo) or \
         (hi_open and value == hi)
     if bad:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
-        raise ValueError(f"{name} must lie in {left}{lo:g}, {hi:g}{right}, got {value!r}")
+        raise ValueError(f"{name} must lie in {interval(lo, hi, lo_open, hi_open)}, got {value!r}")
     return value
 
 
-def _param(default, units, lo, hi, doc, lo_open=False, hi_open=False):
+def interval(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> str:
+    """``[lo, hi]`` with round brackets on open ends, e.g. ``(0, 89]``, ``[0, 1e5]`` or ``[0, inf)``."""
+    return f"{'(' if lo_open else '['}{number(lo)}, {number(hi)}{')' if hi_open else ']'}"
+
+
+def number(v: float) -> str:
+    """A bound or default as people write it: ``89``, ``0.01``, ``1e5``, ``1e-4``, ``inf``."""
+    v = float(v)
+    if math.isfinite(v) and v != 0.0 and (abs(v) >= 1e4 or abs(v) < 1e-3):
+        mantissa, exponent = f"{v:e}".split("e")
+        return f"{mantissa.rstrip('0').rstrip('.')}e{int(exponent)}"
+    return f"{v:g}"
+
+
+def param(default, units: str, lo: float, hi: float, doc: str, lo_open: bool = False, hi_open: bool = False,
+          optional: bool = False):
+    """A numeric dataclass field that declares its units, allowed range and meaning (the one declaration that
+    validation, the ensemble's parameter list, the store's attributes and the README table are built from).
+
+    An infinite bound is always open: ``param(1.0, "s", 0.0, math.inf, ...)`` allows any finite value >= 0.
+    ``optional=True`` also allows ``None`` (its meaning is given in ``doc``).
+    """
+    hi_open = hi_open or math.isinf(hi)
+    lo_open = lo_open or math.isinf(lo)
     return field(default=default, metadata=dict(units=units, range=(lo, hi), lo_open=lo_open, hi_open=hi_open,
-                                                doc=doc))
+                                                doc=doc, optional=optional))
+
+
+def parameters(cls) -> dict:
+    """The declared numeric fields of a dataclass: ``{name: dataclasses.Field}`` in declaration order."""
+    return {f.name: f for f in fields(cls) if "range" in f.metadata}
+
+
+def check_parameters(obj) -> None:
+    """Range-check (and convert to float) every declared numeric field of a frozen dataclass instance; a value
+    outside its range raises ``ValueError`` naming the field and the allowed range."""
+    for name, f in parameters(type(obj)).items():
+        value = getattr(obj, name)
+        if value is None and f.metadata["optional"]:
+            continue
+        lo, hi = f.metadata["range"]
+        object.__setattr__(obj, name, _check_range(name, value, lo, hi, f.metadata["lo_open"],
+                                                   f.metadata["hi_open"]))
 
 
 @dataclass(frozen=True)
@@ -38,23 +76,19 @@ class Material:
     (see :func:`solver.sweep.cell_coefficients`).
     """
 
-    phi_bed: float = _param(29.0, "degree", 0.0, 89.0, "basal friction angle")
-    phi_int: float = _param(40.0, "degree", 0.0, 89.0, "internal friction angle", lo_open=True)
-    lambda0: float = _param(0.0, "1", 0.0, 1.0, "basal pore-pressure ratio p_bed / sigma_bed (peak, after release)")
-    rho: float = _param(1600.0, "kg m-3", 1.0, 1e5, "mixture bulk density")
-    rho_f: float = _param(0.0, "kg m-3", 0.0, 1e5, "pore-fluid density (0 for a dry granular material in air)")
-    viscosity: float = _param(0.0, "Pa s", 0.0, 1e6, "pore-fluid viscosity mu (0 switches the viscous term off)")
-    fluid_fraction: float = _param(0.0, "1", 0.0, 1.0, "pore-fluid volume fraction v_f", hi_open=True)
+    phi_bed: float = param(29.0, "degree", 0.0, 89.0, "basal friction angle")
+    phi_int: float = param(40.0, "degree", 0.0, 89.0, "internal friction angle", lo_open=True)
+    lambda0: float = param(0.0, "1", 0.0, 1.0, "basal pore-pressure ratio p_bed / sigma_bed (peak, after release)")
+    rho: float = param(1600.0, "kg m-3", 1.0, 1e5, "mixture bulk density")
+    rho_f: float = param(0.0, "kg m-3", 0.0, 1e5, "pore-fluid density (0 for a dry granular material in air)")
+    viscosity: float = param(0.0, "Pa s", 0.0, 1e6, "pore-fluid viscosity mu (0 switches the viscous term off)")
+    fluid_fraction: float = param(0.0, "1", 0.0, 1.0, "pore-fluid volume fraction v_f", hi_open=True)
     earth_pressure: str = "switching"
-    k_strain: float = _param(0.0, "1", 0.0, 1e6, "mobilisation strain of the lateral stress coefficient (0: the "
-                             "paper's instantaneous switch of k by the sign of div v)")
+    k_strain: float = param(0.0, "1", 0.0, 1e6, "mobilisation strain of the lateral stress coefficient (0: the "
+                            "paper's instantaneous switch of k by the sign of div v)")
 
     def __post_init__(self):
-        for f in fields(self):
-            if "range" in f.metadata:
-                lo, hi = f.metadata["range"]
-                object.__setattr__(self, f.name, _check_range(
-                    f.name, getattr(self, f.name), lo, hi, f.metadata["lo_open"], f.metadata["hi_open"]))
+        check_parameters(self)
         if self.phi_bed > self.phi_int:
             raise ValueError(f"phi_bed must not exceed phi_int (the lateral stress coefficient is undefined "
                              f"otherwise), got phi_bed = {self.phi_bed} > phi_int = {self.phi_int} degrees")

@@ -25,35 +25,37 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from .material import check_parameters, param
 from .state import DIST, H, HL, HU, HV
 
 
 @dataclass(frozen=True)
 class PorePressure:
-    """Parameters of the evolving basal pore-pressure ratio; ``lambda_hydrostatic=None`` means rho_f / rho.
+    """Parameters of the evolving basal pore-pressure ratio.
 
-    ``initial`` (with ``ramp_time = 0`` only) is an (ny, nx) field of λ at release, in place of a uniform λ0.
-    ``drained_snouts=True`` relaxes coarse snouts towards λ = 0 instead of hydrostatic (an unsaturated,
-    free-draining front that carries no pore pressure; off by default, as in physics.md).
+    Every numeric field carries its units, allowed range and meaning in its ``metadata`` (as
+    :class:`~solver.material.Material` does); they are checked on construction and a violation raises
+    ``ValueError`` naming the field and its range.  ``initial`` (with ``ramp_time = 0`` only) is an (ny, nx) field
+    of λ at release, in place of a uniform λ0.  ``drained_snouts=True`` relaxes coarse snouts towards λ = 0 instead
+    of hydrostatic (an unsaturated, free-draining front that carries no pore pressure; off by default, as in
+    physics.md).
     """
 
-    d_body: float = 1e-4
-    d_snout: float = 1e-2
-    ramp_time: float = 1.0
-    snout_threshold: float = 1e-3
-    decay_constant: float = math.pi ** 2 / 4.0
-    lambda_hydrostatic: float | None = None
+    d_body: float = param(1e-4, "m2 s-1", 0.0, math.inf, "hydraulic diffusivity D of the flow body")
+    d_snout: float = param(1e-2, "m2 s-1", 0.0, math.inf, "hydraulic diffusivity D of coarse snouts")
+    ramp_time: float = param(1.0, "s", 0.0, math.inf, "time for λ to rise from hydrostatic to lambda0 after "
+                             "release")
+    snout_threshold: float = param(1e-3, "1", 0.0, math.inf, "bed-normal depth gradient beyond which a cell "
+                                   "whose depth falls in the flow direction is a coarse snout (eqs 24a-d)")
+    decay_constant: float = param(math.pi ** 2 / 4.0, "1", 0.0, math.inf, "c_D in the relaxation exp(-c_D D dt / "
+                                  "h^2): pi^2/4 (slowest mode of a layer drained at its surface) or 3 (D-Claw)")
+    lambda_hydrostatic: float | None = param(None, "1", 0.0, 1.0, "pore-pressure ratio λ relaxes towards (None: "
+                                             "rho_f / rho, hydrostatic)", optional=True)
     initial: np.ndarray | None = None
     drained_snouts: bool = False
 
     def __post_init__(self):
-        for name, lo in (("d_body", 0.0), ("d_snout", 0.0), ("ramp_time", 0.0), ("snout_threshold", 0.0),
-                         ("decay_constant", 0.0)):
-            v = float(getattr(self, name))
-            if not math.isfinite(v) or v < lo:
-                raise ValueError(f"{name} must be a finite number >= {lo:g}, got {v!r}")
-        if self.lambda_hydrostatic is not None and not 0.0 <= self.lambda_hydrostatic <= 1.0:
-            raise ValueError(f"lambda_hydrostatic must lie in [0, 1], got {self.lambda_hydrostatic!r}")
+        check_parameters(self)
         if self.initial is not None:
             a = np.asarray(self.initial, float)
             if not np.all(np.isfinite(a)) or a.min() < 0.0 or a.max() > 1.0:
