@@ -140,8 +140,8 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
         sl[axis] = slice(0, a.shape[axis] + 1) if left else slice(1, a.shape[axis] + 2)
         return ap[tuple(sl)]
 
-    L = {k: side(k, True) for k in fields}
-    R = {k: side(k, False) for k in fields}
+    L = {name: side(name, True) for name in fields}
+    R = {name: side(name, False) for name in fields}
     inL, inR = L["inside"], R["inside"]
     n = inL.shape[axis]
     idx = np.arange(n).reshape((1, n) if axis == 1 else (n, 1))
@@ -198,25 +198,25 @@ def _balance(F, G, kg, hs, fx, fy, do_y):
     Lw, Le = fx[LEN][:, :-1], fx[LEN][:, 1:]
     P = 0.5 * kg * hs ** 2
     dh = Le * F[0][:, 1:] - Lw * F[0][:, :-1]
-    dmu = Le * F[1][:, 1:] - Lw * (F[1][:, :-1] + F[4][:, :-1]) - P * (Le - Lw)
-    dmv = Le * F[2][:, 1:] - Lw * F[2][:, :-1]
+    dmx = Le * F[1][:, 1:] - Lw * (F[1][:, :-1] + F[4][:, :-1]) - P * (Le - Lw)
+    dmy = Le * F[2][:, 1:] - Lw * F[2][:, :-1]
     dl = Le * F[3][:, 1:] - Lw * F[3][:, :-1]
     if do_y:
         Ls, Ln = fy[LEN][:-1], fy[LEN][1:]
         dh = dh + Ln * G[0][1:] - Ls * G[0][:-1]
-        dmv = dmv + Ln * G[1][1:] - Ls * (G[1][:-1] + G[4][:-1]) - P * (Ln - Ls)
-        dmu = dmu + Ln * G[2][1:] - Ls * G[2][:-1]
+        dmy = dmy + Ln * G[1][1:] - Ls * (G[1][:-1] + G[4][:-1]) - P * (Ln - Ls)
+        dmx = dmx + Ln * G[2][1:] - Ls * G[2][:-1]
         dl = dl + Ln * G[3][1:] - Ls * G[3][:-1]
-    return dh, dmu, dmv, dl
+    return dh, dmx, dmy, dl
 
 
-def _sources(h, mu, mv, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature,
+def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature,
              transverse, do_y):
     """Gravity along the bed, then transverse shear (gradients of the state ``qs``), basal Coulomb friction with
     the centripetal load and pore-fluid viscosity as one impulse that never reverses the flow."""
     wet = h > h_dry
-    mu = np.where(wet, mu + dt * aux[GX] * h, 0.0)
-    mv = np.where(wet, mv + dt * aux[GY] * h, 0.0)
+    mx = np.where(wet, mx + dt * aux[GX] * h, 0.0)
+    my = np.where(wet, my + dt * aux[GY] * h, 0.0)
 
     def resist(m, f):
         return np.where(np.abs(m) <= f, 0.0, m - np.sign(m) * f)
@@ -232,22 +232,22 @@ def _sources(h, mu, mv, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int
             grad = np.abs(_neighbour(p0, inside, p0, 0, 1) - _neighbour(p0, inside, p0, 0, -1)) / \
                 (fy[DIST][:-1] + fy[DIST][1:])
             shear = np.abs(_neighbour(u0, inside, u0, 0, 1) - _neighbour(u0, inside, u0, 0, -1))
-            mu = np.where(wet & (shear > band), resist(mu, dt * sfac * grad), mu)
+            mx = np.where(wet & (shear > band), resist(mx, dt * sfac * grad), mx)
         grad = np.abs(_neighbour(p0, inside, p0, 1, 1) - _neighbour(p0, inside, p0, 1, -1)) / \
             (fx[DIST][:, :-1] + fx[DIST][:, 1:])
         shear = np.abs(_neighbour(v0, inside, v0, 1, 1) - _neighbour(v0, inside, v0, 1, -1))
-        mv = np.where(wet & (shear > band), resist(mv, dt * sfac * grad), mv)
+        my = np.where(wet & (shear > band), resist(my, dt * sfac * grad), my)
 
-    m = np.hypot(mu, mv)
+    m = np.hypot(mx, my)
     hs = np.where(wet, h, 1.0)
     load = aux[GZ]
     if curvature:
-        load = load + np.maximum(0.0, aux[CXX] * (mu / hs) ** 2 + aux[CYY] * (mv / hs) ** 2)
+        load = load + np.maximum(0.0, aux[CXX] * (mx / hs) ** 2 + aux[CYY] * (my / hs) ** 2)
     res = (1.0 - lam) * load * h * tanphi + visc * m / hs ** 2
     mnew = m - dt * res
     with np.errstate(invalid="ignore", divide="ignore"):
         r = np.where((m > 0.0) & (mnew > 0.0), mnew / np.where(m > 0.0, m, 1.0), 0.0)
-    return np.where(wet & (m > 0.0), mu * r, 0.0), np.where(wet & (m > 0.0), mv * r, 0.0)
+    return np.where(wet & (m > 0.0), mx * r, 0.0), np.where(wet & (m > 0.0), my * r, 0.0)
 
 
 def _clip(h, hl, h_tol):
@@ -278,12 +278,12 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
     if dt is None:
         dt = cfl / rate
     c = dt * aux[INVA]
-    dh, dmu, dmv, dl = _balance(F, G, kg, q[H], fx, fy, do_y)
+    dh, dmx, dmy, dl = _balance(F, G, kg, q[H], fx, fy, do_y)
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
-    mu, mv = _sources(h, q[HU] - c * dmu, q[HV] - c * dmv, dt, q, kap, lam, aux, fx, fy, wall, tanphi,
+    mx, my = _sources(h, q[HU] - c * dmx, q[HV] - c * dmy, dt, q, kap, lam, aux, fx, fy, wall, tanphi,
                       sin_phi_int, visc, h_dry, curvature, transverse, do_y)
     qn = q.copy()
-    qn[H], qn[HU], qn[HV] = np.where(wall, q[H], h), np.where(wall, q[HU], mu), np.where(wall, q[HV], mv)
+    qn[H], qn[HU], qn[HV] = np.where(wall, q[H], h), np.where(wall, q[HU], mx), np.where(wall, q[HV], my)
     if tracer:
         qn[HL] = np.where(wall, q[HL], hl)
     return (qn, dt, rate, kap) if details else (qn, dt)
@@ -312,21 +312,21 @@ def step_muscl(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int,
     if dt is None:
         dt = cfl / rate
     c = dt * aux[INVA]
-    dh, dmu, dmv, dl = _balance(F, G, kg1, q[H], fx, fy, do_y)
+    dh, dmx, dmy, dl = _balance(F, G, kg1, q[H], fx, fy, do_y)
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
     wet = h > h_dry
     qs = q.copy()
-    qs[H], qs[HU], qs[HV] = np.where(wall, q[H], h), np.where(wall | ~wet, 0.0, q[HU] - c * dmu), \
-        np.where(wall | ~wet, 0.0, q[HV] - c * dmv)
+    qs[H], qs[HU], qs[HV] = np.where(wall, q[H], h), np.where(wall | ~wet, 0.0, q[HU] - c * dmx), \
+        np.where(wall | ~wet, 0.0, q[HV] - c * dmy)
     if tracer:
         qs[HL] = np.where(wall, q[HL], hl)
     kap2, kg2, F2, G2, _ = fluxes(qs, kap1, 0.0, (F[6], G[6] if do_y else None))
-    dh, dmu, dmv, dl = _balance(F2, G2, kg2, qs[H], fx, fy, do_y)
+    dh, dmx, dmy, dl = _balance(F2, G2, kg2, qs[H], fx, fy, do_y)
     h, hl = _clip(0.5 * q[H] + 0.5 * (qs[H] - c * dh), 0.5 * q[HL] + 0.5 * (qs[HL] - c * dl), h_tol)
-    mu, mv = _sources(h, 0.5 * q[HU] + 0.5 * (qs[HU] - c * dmu), 0.5 * q[HV] + 0.5 * (qs[HV] - c * dmv), dt, qs,
+    mx, my = _sources(h, 0.5 * q[HU] + 0.5 * (qs[HU] - c * dmx), 0.5 * q[HV] + 0.5 * (qs[HV] - c * dmy), dt, qs,
                       kap2, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature, transverse, do_y)
     qn = q.copy()
-    qn[H], qn[HU], qn[HV] = np.where(wall, q[H], h), np.where(wall, q[HU], mu), np.where(wall, q[HV], mv)
+    qn[H], qn[HU], qn[HV] = np.where(wall, q[H], h), np.where(wall, q[HU], mx), np.where(wall, q[HV], my)
     if tracer:
         qn[HL] = np.where(wall, q[HL], hl)
     return qn, dt, rate

@@ -1,38 +1,36 @@
 r"""The first-order step as one sweep over the rows of the active box.
 
-Same scheme as the passes of :mod:`solver.sweep` (coefficients, x fluxes, y fluxes, update with sources; see
-there for the maths), computed row by row so that each stored field is read once per step instead of once per
-pass.  The passes stream some 400 bytes per cell through memory several times a step; at 256^2 and beyond that
-no longer fits the 2 MB L2 cache of a core and the kernels wait on memory (measured: the same update loop ran
-2x slower per cell at 256^2 than at 64^2).  Here a thread keeps, in scratch blocks of its own, a ring of four
-rows of primitives, two rows of coefficients and two rows of y-face fluxes, and per grid row j it
+The scheme of ``physics.md``: k_ap and the wave coefficients of every cell, HLLC fluxes on every face, the flux
+balance and the sources of :mod:`solver.sources`, computed row by row so that each stored field is read once
+per step instead of once per pass.  A thread keeps, in scratch blocks of its own, a ring of four rows of
+primitives, two rows of coefficients and two rows of y-face fluxes, and per grid row j it
 
 1. gathers the primitives of row j+2 (``h, hu, hv, u, v, 1/h, lambda``, the wall flag, the effective stress
    ``(1 - lambda) g_z h`` and the dead band of the k switch);
 2. computes k_ap, ``kg = kappa g_z``, ``c = sqrt(kg h)`` and ``P = kg h^2/2`` of row j+1 (the divergence
    needs rows j and j+2);
 3. computes the fluxes through the y faces between rows j and j+1 and through the x faces of row j: a vector
-   pass with the select-form HLLC over every face, then a scalar pass over walls, edges and faces between cells
-   at rest (the static Coulomb hold), exactly as the sweeps do;
+   pass with the select-form HLLC over every face, then a scalar pass with :func:`solver.faces.face_flux` over
+   walls, edges and faces between cells at rest (the static Coulomb hold);
 4. updates row j, sources included, and reduces its statistics.
 
-Layout, which is what makes the loops fast: the columns are cut into strips of ``TW`` cells, and every scratch
-row of a strip, as well as every row of the static fields (gravity, curvature, areas, wall flag, face lengths
-and distances, packed once per run by :func:`pack_static` with the neighbouring columns as ghosts), is a slice
-of a flat array at a multiple of the compile-time stride ``W``.  All fields of one row then sit at constant
-offsets from one pointer: a loop that reads 30 fields needs a handful of registers and runtime alias checks
-instead of 30 (measured: 11.6 against 19 ns per face for the y faces).  Each strip carries two ghost columns
-on either side: the faces at its edge need the k of the first, and that k needs the velocity of the second.  A
-ghost column or row outside the domain is a wall, so the box edge needs no special case.
+Layout, which is what makes the loops vectorise: the columns are cut into strips of ``TW`` cells, and every
+scratch row of a strip, as well as every row of the static fields (gravity, curvature, areas, wall flag, face
+lengths and distances, packed once per run by :func:`pack_static` with the neighbouring columns as ghosts), is a
+slice of a flat array at a multiple of the compile-time stride ``W``.  All fields of one row then sit at
+constant offsets from one pointer, so a loop that reads 30 fields needs a handful of registers and runtime alias
+checks instead of 30 (``docs/kernels.md`` has the measurements).  Each strip carries two ghost columns on either
+side: the faces at its edge need the k of the first, and that k needs the velocity of the second.  A ghost column
+or row outside the domain is a wall, so the box edge needs no special case.
 
 Because the update of row j comes before the fluxes of the rows above it are known, the time step cannot come
 from this step's wave speeds: the caller passes ``dt`` chosen from the previous step's, and the sweep returns
 this step's ``max |S| L/A`` so that the caller can redo the step if its Courant number came out above 1
-(Clawpack's policy with ``cfl_desired`` and ``cfl_max``).
+(:class:`solver.steppers.FirstOrder`).
 
 Known limits: first order only (the MUSCL reconstruction would need two more rows in the ring; second order
-uses the passes); the static fields cost 14 doubles per cell on top of the terrain's own.  Results equal the
-passes' to rounding (1/h is formed once per cell and multiplied; inverse distances and areas are precomputed).
+is :mod:`solver.muscl`); the static fields cost 14 doubles per cell on top of the terrain's own.  Results
+equal the NumPy twin's (:func:`solver.reference.step`) to rounding.
 """
 
 import math
