@@ -12,11 +12,13 @@ numpy arrays in and out, numba kernels inside; no dask, zarr or xarray here.
 """
 
 from . import _vectorize  # noqa: F401  (before any kernel is compiled)
+from ._provenance import source_digest
 from .material import Material
 from .pore_pressure import PorePressure
 from .scene import Scene
 from .simulation import Result, simulate
 from .terrain import Terrain, write_ascii_grid
 
-__version__ = "0.1.0"
-__all__ = ["Material", "PorePressure", "Result", "Scene", "Terrain", "simulate", "write_ascii_grid", "__version__"]
+__version__ = "0.2.0"
+__all__ = ["Material", "PorePressure", "Result", "Scene", "Terrain", "simulate", "write_ascii_grid", "source_digest",
+           "__version__"]

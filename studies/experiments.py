@@ -122,3 +122,9 @@ EXPERIMENTS = {
         0.25, 60.0, 0.04, 0.04, (2.0, 4.0, 6.0, 8.0, 10.0, 12.0), gauges=(2.0, 33.0, 67.0), kind="debris",
         confined_to=89.9),
 }
+
+
+def register_scenes(register) -> None:
+    """Entry point ``runout.scenes``: make the experiments available to study files (``experiment = NAME``)."""
+    for name, experiment in EXPERIMENTS.items():
+        register(name, experiment)
