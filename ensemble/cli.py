@@ -6,35 +6,50 @@ import argparse
 import sys
 
 
+def _amount(v: float) -> str:
+    """A volume in cm^3 at lab scale, in m^3 at field scale."""
+    return f"{v * 1e6:.3f} cm^3" if v < 1e-3 else f"{v:.4g} m^3"
+
+
 def _scene(args) -> int:
+    import numpy as np
+
     from solver import simulate
     from solver.deposit import deposit_summary
-    from studies.scenes import SCENES
 
-    if args.name not in SCENES:
-        raise ValueError(f"scene must be one of {sorted(SCENES)}, got {args.name!r}")
-    scene, material, t_end, threshold, release_x, desc = SCENES[args.name](**({"dx": args.dx} if args.dx else {}))
-    print(f"{args.name}: {desc}")
-    print(f"  grid {scene.terrain.shape[0]} x {scene.terrain.shape[1]} cells of {scene.terrain.dx * 100:.2g} cm, "
-          f"released volume {scene.volume * 1e6:.1f} cm^3, phi_bed {material.phi_bed} deg, "
-          f"phi_int {material.phi_int} deg, order {args.order}")
-    r = simulate(scene, material, t_end=args.t_end or t_end, order=args.order)
-    s = deposit_summary(r, scene.terrain, threshold, origin_x=release_x)
+    from .scenes import get, names
+
+    if args.name == "list":
+        for n in names():
+            print(f"{n}: {get(n).description}")
+        return 0
+    src = get(args.name)
+    scene, material = src.scene(args.dx), src.material
+    t = scene.terrain
+    threshold = getattr(src, "threshold", None) or 1e-3 * float(scene.depth.max())
+    vol0 = scene.depth * t.cell_area
+    release_x = float((vol0.sum(axis=0) * t.x).sum() / vol0.sum())
+    print(f"{args.name}: {src.description}")
+    print(f"  grid {t.shape[0]} x {t.shape[1]} cells of {t.dx:.3g} m, released volume {_amount(scene.volume)}, "
+          f"phi_bed {material.phi_bed} deg, phi_int {material.phi_int} deg, order {args.order}")
+    r = simulate(scene, material, t_end=args.t_end or getattr(src, "t_end", 60.0), order=args.order,
+                 pore_pressure=src.pore_pressure)
+    s = deposit_summary(r, t, threshold, origin_x=release_x)
     print(f"  stopped at t = {r.time:.3f} s after {r.steps} steps ({r.stop_reason}: {r.stop_rule})")
-    print(f"  deposit (thicker than {threshold * 1000:g} mm): x from {s['rear']:.3f} to {s['runout']:.3f} m "
-          f"(length {s['length']:.3f} m, width {s['width']:.3f} m), area {s['area'] * 1e4:.1f} cm^2, "
-          f"max thickness {s['max_thickness'] * 1000:.1f} mm, centroid ({s['centroid_x']:.3f}, "
-          f"{s['centroid_y']:.3f}) m")
-    print(f"  volume balance: initial {r.mass_initial * 1e6:.3f} cm^3, final {r.mass_final * 1e6:.3f} cm^3, "
-          f"out {r.mass_outflow * 1e6:.3f} cm^3, relative error {r.mass_error:.1e}")
+    if not np.isfinite(s["runout"]):
+        print(f"  no deposit thicker than {threshold:g} m is left on the grid")
+    else:
+        print(f"  deposit (thicker than {threshold:g} m): x from {s['rear']:.3f} to {s['runout']:.3f} m "
+              f"(length {s['length']:.3f} m, width {s['width']:.3f} m), area {s['area']:.4g} m^2, "
+              f"max thickness {s['max_thickness']:.4g} m, centroid ({s['centroid_x']:.3f}, {s['centroid_y']:.3f}) m")
+    print(f"  volume balance: initial {_amount(r.mass_initial)}, final {_amount(r.mass_final)}, "
+          f"out {_amount(r.mass_outflow)}, relative error {r.mass_error:.1e}")
     print(f"  {r.cell_updates / max(r.wall_time, 1e-9) / 1e6:.1f} million cell updates per second "
           f"({r.wall_time:.2f} s wall, compile time excluded)")
     return 0
 
 
 def _run(args) -> int:
-    from pathlib import Path
-
     from .runner import run_study
     from .study import load_study
 
@@ -45,7 +60,7 @@ def _run(args) -> int:
         raise ValueError(f"--members must be >= 1, got {args.members}")
     if args.batch < 1:
         raise ValueError(f"--batch must be >= 1, got {args.batch}")
-    rep = run_study(study, Path(args.out), workers=args.workers, scheduler=args.scheduler, limit=args.members,
+    rep = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler, limit=args.members,
                     retry_failed=args.retry_failed, batch=args.batch, fresh=args.fresh)
     print(f"{study.name}: computed {len(rep.computed)} members ({rep.done} done, {rep.failed} failed), "
           f"skipped {rep.skipped} already stored; {rep.wall:.1f} s wall on {rep.workers} workers "
@@ -93,11 +108,30 @@ def _check_store(path) -> None:
         raise ValueError(f"{path!s} is not a runout results store (no zarr.json); make one with runout run")
 
 
+class _Version(argparse.Action):
+    """``--version``: the package version and the digest of the solver's sources (computed only when asked)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_line())
+        parser.exit()
+
+
+def version_line() -> str:
+    """``runout 0.2.0 (solver 449d495a6741b99f)``."""
+    from solver import __version__
+    from solver._provenance import source_digest
+    return f"runout {__version__} (solver {source_digest()})"
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="runout", description="Debris-flow and granular-avalanche runout.")
+    p.add_argument("--version", action=_Version, help="print the version and the solver's source digest, and exit")
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("scene", help="run a built-in scene and print where the mass stopped")
-    s.add_argument("name", help="collapse | slope")
+    s = sub.add_parser("scene", help="run a built-in scene and print where the mass stopped (list: name them)")
+    s.add_argument("name", help="a built-in scene: collapse, slope, one of the paper's experiments, or 'list'")
     s.add_argument("--order", type=int, default=1, help="1 (default) or 2")
     s.add_argument("--dx", type=float, default=None, help="cell size (m)")
     s.add_argument("--t-end", type=float, default=None, help="end time (s)")

@@ -10,46 +10,21 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
-import math
 
 import numpy as np
-from scipy import stats
 from scipy.stats import qmc
 
-from .study import Choice, Fixed, LogUniform, Normal, Study, TruncNormal, Uniform
+from .schema import fixed_value
+from .study import Study
 
 
 def varied(study: Study) -> list[str]:
-    return [k for k, s in study.parameters.items() if not isinstance(s, (Fixed, float, int))]
-
-
-def fixed_value(spec) -> float | None:
-    """The value of a parameter spec that does not vary (a number or ``{value = ...}``), else None."""
-    if isinstance(spec, (float, int)):
-        return float(spec)
-    if isinstance(spec, Fixed):
-        return spec.value
-    return None
+    """The varied parameters in the order the study file declares them: the columns of every design."""
+    return [k for k, s in study.parameters.items() if fixed_value(s) is None]
 
 
 def fixed(study: Study) -> dict[str, float]:
     return {k: v for k, v in ((k, fixed_value(s)) for k, s in study.parameters.items()) if v is not None}
-
-
-def _ppf(spec, u: np.ndarray) -> np.ndarray:
-    if isinstance(spec, LogUniform):
-        return np.exp(math.log(spec.low) + u * (math.log(spec.high) - math.log(spec.low)))
-    if isinstance(spec, Uniform):
-        return spec.low + u * (spec.high - spec.low)
-    if isinstance(spec, TruncNormal):
-        a, b = (spec.low - spec.mean) / spec.sd, (spec.high - spec.mean) / spec.sd
-        return stats.truncnorm.ppf(u, a, b, loc=spec.mean, scale=spec.sd)
-    if isinstance(spec, Normal):
-        return stats.norm.ppf(np.clip(u, 1e-12, 1 - 1e-12), loc=spec.mean, scale=spec.sd)
-    if isinstance(spec, Choice):
-        idx = np.minimum((u * len(spec.values)).astype(int), len(spec.values) - 1)
-        return np.asarray(spec.values, float)[idx]
-    raise TypeError(spec)
 
 
 def unit_sample(study: Study, n: int | None = None) -> np.ndarray:
@@ -82,7 +57,7 @@ def members(study: Study, limit: int | None = None) -> dict[str, np.ndarray]:
         rows = np.array(list(itertools.product(*lists)), float).reshape(-1, len(names))
     else:
         u = unit_sample(study)
-        rows = np.column_stack([_ppf(study.parameters[k], u[:, i]) for i, k in enumerate(names)]) \
+        rows = np.column_stack([study.parameters[k].ppf(u[:, i]) for i, k in enumerate(names)]) \
             if names else np.zeros((u.shape[0], 0))
     if limit is not None:
         rows = rows[:limit]
@@ -93,7 +68,8 @@ def members(study: Study, limit: int | None = None) -> dict[str, np.ndarray]:
 
 def member_hash(study: Study, values: dict[str, float], version: str) -> int:
     """Content hash of one member: its parameter values, the study's scene, material, numerics and outputs,
-    and the solver version.  A stored member with the same hash is the same computation."""
+    and ``version``, which names the solver (:func:`ensemble.task.solver_version`: the package version and the
+    digest of the solver's sources and toolchain).  A stored member with the same hash is the same computation."""
     payload = dict(values={k: float(v).hex() for k, v in sorted(values.items())},
                    scene=study.scene.model_dump(), material=study.material, pore=study.pore_pressure,
                    numerics=study.numerics.model_dump(), outputs=study.outputs.model_dump(), version=version)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import os
+import shutil
 import signal
 import time
 from dataclasses import dataclass
@@ -18,10 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from . import store
+from .inputs import member_scene
 from .params import member_hash, members, varied
+from .status import STATUS_DONE, STATUS_FAILED
 from .study import Study
-from .task import (STATUS_DONE, STATUS_FAILED, build_member_inputs, failed_member, nominal_values, run_member,
-                   solver_version)
+from .task import failed_member, run_member, solver_version
 
 
 @dataclass
@@ -83,7 +85,7 @@ def plan(study: Study, limit: int | None):
     table = members(study)
     n = table["_n"]
     names = varied(study)
-    base = nominal_values(study)
+    base = study.nominal_values()
     version = solver_version()
     rows = []
     for i in range(n):
@@ -100,17 +102,21 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
               fresh: bool = False) -> RunReport:
     out = Path(out)
     table, rows, hashes, todo_limit = plan(study, limit)
-    nominal_scene, *_ = build_member_inputs(study, rows[0])
+    template_scene = member_scene(study, rows[0])
     if fresh and out.exists():
-        import shutil
         shutil.rmtree(out)
     if not out.exists():
-        store.create(out, study, table, hashes, nominal_scene)
+        store.create(out, study, table, hashes, template_scene)
     attrs, status, stored_hash = store.open_status(out)
     if attrs.get("study_digest") != store.study_digest(study) or status.size != len(rows):
         raise ValueError(f"--out {out}: this store was written by a different study or design "
                          f"({attrs.get('study_name')!r}, {status.size} members); give another --out, or --fresh "
                          f"to replace it")
+    if attrs.get("solver_version") != solver_version():
+        was = attrs.get("solver_version") or attrs.get("source", "an unknown solver")
+        raise ValueError(f"--out {out}: this store holds members of solver {was}, and this is solver "
+                         f"{solver_version()}; members of two solvers must not mix in one store: give another "
+                         f"--out, or --fresh to replace it")
     todo, skipped = [], 0
     for i in range(todo_limit):
         same = stored_hash[i] == hashes[i]

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import xarray as xr
 
-from .task import STATUS_DONE
+from .status import STATUS_DONE
 
 
 def successful(ds: xr.Dataset) -> xr.Dataset:

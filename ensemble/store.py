@@ -6,27 +6,71 @@ data is written before its ``status`` flag, so an interrupted run never shows a 
 (the worst case is a member redone).  A single writer (the driver) does all writes, so no two writers ever touch
 one chunk.  Failure reasons and a log of what each run computed live beside the arrays in
 ``runout_failures.json`` and ``runout_runs.jsonl``.
+
+The store's attributes carry its provenance: the study file, the solver that computed the members (package
+version and source digest, :func:`ensemble.task.solver_version`), the versions of the packages that ran it, the
+varied parameters in the study file's order (zarr lists coordinates sorted) and ``runout_store``, the mark by which
+the runner recognises a store of its own before it resumes or replaces one.
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import platform
 import warnings
 from datetime import datetime, timezone
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import dask.array as da
 import numpy as np
 import xarray as xr
 
-from .task import MAP_ATTRS, SCALARS, gauge_times, parameter_attrs, solver_version
+from solver._provenance import source_digest
+
+from .params import fixed, varied
+from .status import STATUS_MEANINGS
+from .task import MAP_ATTRS, SCALARS, STOP_CODES, gauge_times, parameter_attrs, solver_version
 
 warnings.filterwarnings("ignore", message=".*Consolidated metadata.*")
 
 FAILURES = "runout_failures.json"
 RUNS = "runout_runs.jsonl"
 SCALAR_BLOCK = 256
+MARK = "runout_store"           # attribute that marks a runout results store
+FORMAT = 2                      # its value: the layout of this module (1: stores of runout 0.1, unmarked)
+PACKAGES = ("numpy", "numba", "llvmlite", "xarray", "zarr", "dask", "distributed", "scipy", "pydantic", "SALib")
+
+
+def package_versions() -> dict[str, str]:
+    """Versions of python and of the packages that compute and store the members."""
+    out = {"python": platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = version(name)
+        except PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def root_attrs(path) -> dict | None:
+    """The attributes of the zarr group at ``path`` (read from its ``zarr.json``), or None if it holds none."""
+    meta = Path(path) / "zarr.json"
+    try:
+        return json.loads(meta.read_text()).get("attributes", {})
+    except (OSError, ValueError, AttributeError):
+        return None
+
+
+def is_store(path) -> bool:
+    """Whether ``path`` is a results store written by runout (this version's mark, or the layout of 0.1)."""
+    attrs = root_attrs(path)
+    if not isinstance(attrs, dict):
+        return False
+    if MARK in attrs:
+        return True
+    return "study_digest" in attrs and str(attrs.get("title", "")).startswith("runout ensemble")
 
 
 def study_digest(study) -> str:
@@ -47,10 +91,10 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
     for k, (units, long_name, dt) in SCALARS.items():
         fill = np.nan if dt.startswith("f") else -1
         data[k] = ("member", da.full(n, fill, dtype=dt, chunks=-1), dict(units=units, long_name=long_name))
-    data["stop_rule"][2]["flag_values"] = [0, 1, 2, 3, 4]
-    data["stop_rule"][2]["flag_meanings"] = "t_end at_rest kinetic_energy no_mass max_steps"
+    data["stop_rule"][2]["flag_values"] = list(STOP_CODES.values())
+    data["stop_rule"][2]["flag_meanings"] = " ".join(STOP_CODES)
     data["status"] = ("member", da.zeros(n, dtype="i1", chunks=-1),
-                      dict(long_name="member status", flag_values=[0, 1, 2], flag_meanings="pending done failed"))
+                      dict(long_name="member status", flag_values=[0, 1, 2], flag_meanings=STATUS_MEANINGS))
     data["member_hash"] = ("member", da.from_array(hashes, chunks=-1),
                            dict(long_name="content hash of parameters, numerics and solver version"))
     ny, nx = t.shape
@@ -75,9 +119,10 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
                                dict(units="m", long_name="flow depth at the gauge, normal to the bed"))
     ds = xr.Dataset(data, coords=coords)
     src = Path(study.source_path).read_text() if study.source_path and Path(study.source_path).exists() else ""
-    from .params import fixed
     ds.attrs.update(
         Conventions="CF-1.11", title=f"runout ensemble: {study.name}", source=f"runout {solver_version()}",
+        **{MARK: FORMAT}, solver_version=solver_version(), solver_digest=source_digest(),
+        package_versions=json.dumps(package_versions()), varied_parameters=json.dumps(varied(study)),
         study_name=study.name, study_description=study.description, study_file=src,
         study_digest=study_digest(study), created=datetime.now(timezone.utc).isoformat(timespec="seconds"),
         design=study.design.kind, design_n=study.design.n, seed=study.design.seed,

@@ -24,136 +24,22 @@ runs.  Example (``studies/usgs_flume_uncertainty.toml``)::
 
 from __future__ import annotations
 
-import math
 import tomllib
+from dataclasses import fields, replace
 from pathlib import Path
-from typing import Annotated, Literal, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import Field, ValidationError, field_validator, model_validator
 
-# every parameter a member can vary: units, allowed range, meaning
-PARAMETERS = {
-    "phi_bed": ("degree", 0.0, 89.0, "basal friction angle"),
-    "phi_int": ("degree", 0.0, 89.0, "internal friction angle"),
-    "lambda0": ("1", 0.0, 1.0, "peak basal pore-pressure ratio after release"),
-    "d_body": ("m2 s-1", 0.0, 10.0, "hydraulic diffusivity of the flow body"),
-    "d_snout": ("m2 s-1", 0.0, 10.0, "hydraulic diffusivity of coarse snouts"),
-    "ramp_time": ("s", 0.0, 100.0, "time for pore pressure to rise to lambda0 after release"),
-    "volume_scale": ("1", 1e-3, 1e3, "factor on the released volume (depths scaled)"),
-    "rho": ("kg m-3", 1.0, 1e5, "mixture bulk density"),
-    "rho_f": ("kg m-3", 0.0, 1e5, "pore-fluid density"),
-    "viscosity": ("Pa s", 0.0, 1e6, "pore-fluid viscosity"),
-    "fluid_fraction": ("1", 0.0, 0.999, "pore-fluid volume fraction"),
-    "k_strain": ("1", 0.0, 1e6, "mobilisation strain of the lateral stress coefficient (0: instantaneous)"),
-    "dx": ("m", 1e-5, 1e4, "cell size"),
-    "order": ("1", 1, 2, "order of the scheme (1 or 2)"),
-    "cfl": ("1", 1e-6, 1.0, "Courant number"),
-}
+from solver import Material, PorePressure
 
+from . import scenes
+from .schema import (PARAMETERS, Choice, Design, Numerics, Outputs, ParamSpec, SceneSpec, _Strict, fixed_value,
+                     spec_bounds)
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class Fixed(_Strict):
-    value: float
-
-
-class Choice(_Strict):
-    values: list[float] = Field(min_length=1)
-
-
-def _check_order(spec):
-    if not spec.low < spec.high:
-        raise ValueError(f"low must be < high, got low = {spec.low}, high = {spec.high}")
-    return spec
-
-
-class Uniform(_Strict):
-    dist: Literal["uniform"]
-    low: float
-    high: float
-
-    _order = model_validator(mode="after")(_check_order)
-
-
-class LogUniform(Uniform):
-    dist: Literal["loguniform"]
-
-    @model_validator(mode="after")
-    def _positive(self):
-        if self.low <= 0:
-            raise ValueError(f"loguniform needs low > 0, got {self.low}")
-        return self
-
-
-class Normal(_Strict):
-    dist: Literal["normal"]
-    mean: float
-    sd: float = Field(gt=0)
-
-
-class TruncNormal(_Strict):
-    dist: Literal["truncnormal"]
-    mean: float
-    sd: float = Field(gt=0)
-    low: float
-    high: float
-
-    _order = model_validator(mode="after")(_check_order)
-
-
-Distribution = Annotated[Union[Uniform, LogUniform, Normal, TruncNormal], Field(discriminator="dist")]
-ParamSpec = Union[Fixed, Choice, Distribution, float]
-
-
-class SceneSpec(_Strict):
-    experiment: str | None = None
-    dem: str | None = None
-    dem_dx: float | None = Field(default=None, gt=0)
-    release: str | None = None
-    release_ellipse: dict | None = None      # {x, y, rx, ry, depth}: a paraboloid cap of bed-normal depth
-    boundary: Literal["wall", "open"] = "open"
-
-    @model_validator(mode="after")
-    def _one_source(self):
-        from studies.experiments import EXPERIMENTS
-        if (self.experiment is None) == (self.dem is None):
-            raise ValueError("give exactly one of scene.experiment (a built-in experiment) or scene.dem (a file)")
-        if self.experiment is not None and self.experiment not in EXPERIMENTS:
-            raise ValueError(f"experiment must be one of {sorted(EXPERIMENTS)}, got {self.experiment!r}")
-        if self.dem is not None and (self.release is None) == (self.release_ellipse is None):
-            raise ValueError("a DEM scene needs exactly one of scene.release (a depth raster) or "
-                             "scene.release_ellipse")
-        if self.release_ellipse is not None:
-            need = {"x", "y", "rx", "ry", "depth"}
-            if set(self.release_ellipse) != need:
-                raise ValueError(f"release_ellipse needs exactly the keys {sorted(need)}, "
-                                 f"got {sorted(self.release_ellipse)}")
-        return self
-
-
-class Numerics(_Strict):
-    dx: float | None = Field(default=None, gt=0)
-    order: Literal[1, 2] = 1
-    cfl: float = Field(default=0.8, gt=0, le=1)
-    t_end: float = Field(default=60.0, gt=0)
-
-
-MAPS = ("thickness", "max_depth", "max_speed", "arrival_time", "lambda_at_rest")
-
-
-class Outputs(_Strict):
-    maps: list[Literal["thickness", "max_depth", "max_speed", "arrival_time", "lambda_at_rest"]] = ["thickness"]
-    gauges: list[tuple[float, float]] = []
-    gauge_dt: float = Field(default=0.1, gt=0)
-    threshold: float | None = Field(default=None, gt=0)
-
-
-class Design(_Strict):
-    kind: Literal["grid", "random", "lhs", "sobol", "saltelli"] = "lhs"
-    n: int = Field(default=16, ge=1, le=10_000_000)
-    seed: int = 0
+# the [material] and [pore_pressure] keys a study file may set: the solver's own fields (``initial``, an array,
+# has no place in a TOML file)
+MATERIAL_KEYS = tuple(f.name for f in fields(Material))
+PORE_PRESSURE_KEYS = tuple(f.name for f in fields(PorePressure) if f.name != "initial")
 
 
 class Study(_Strict):
@@ -168,6 +54,16 @@ class Study(_Strict):
     design: Design = Design()
     source_path: str | None = None
 
+    @field_validator("material")
+    @classmethod
+    def _material_keys(cls, d):
+        return _known_keys(d, MATERIAL_KEYS, "material")
+
+    @field_validator("pore_pressure")
+    @classmethod
+    def _pore_keys(cls, d):
+        return d if d is None else _known_keys(d, PORE_PRESSURE_KEYS, "pore_pressure")
+
     @field_validator("parameters")
     @classmethod
     def _known(cls, params):
@@ -175,16 +71,19 @@ class Study(_Strict):
             if name not in PARAMETERS:
                 raise ValueError(f"unknown parameter {name!r}; the parameters a study can vary are "
                                  f"{sorted(PARAMETERS)}")
-            units, lo, hi, _ = PARAMETERS[name]
-            for v in _bounds(spec):
-                if not (math.isfinite(v) and lo <= v <= hi):
-                    raise ValueError(f"parameters.{name} = {v!r} lies outside its allowed range [{lo:g}, {hi:g}] "
-                                     f"{units}")
+            p = PARAMETERS[name]
+            if p.values is not None and fixed_value(spec) is None and not isinstance(spec, Choice):
+                raise ValueError(f"parameters.{name} takes only the values {p.interval}: give a number or a list "
+                                 f"(values = [...]), not a distribution")
+            for v in spec_bounds(spec):
+                if not p.contains(v):
+                    raise ValueError(f"parameters.{name} = {v!r} lies outside its allowed range {p.interval} "
+                                     f"{p.units}")
         return params
 
     @model_validator(mode="after")
     def _designs(self):
-        varied = [k for k, s in self.parameters.items() if not isinstance(s, (Fixed, float, int))]
+        varied = [k for k, s in self.parameters.items() if fixed_value(s) is None]
         if self.design.kind == "grid":
             bad = [k for k in varied if not isinstance(self.parameters[k], Choice)]
             if bad:
@@ -192,33 +91,81 @@ class Study(_Strict):
                                  f"parameter; {bad} are distributions")
         if self.design.kind == "saltelli" and not varied:
             raise ValueError("design.kind = 'saltelli' needs at least one varied parameter")
+        if "dx" in varied and self.outputs.maps:
+            raise ValueError("parameters.dx varies the grid, and maps on different grids cannot share one store: "
+                             "set outputs.maps = [] (scalars and gauges are stored for every member)")
         return self
 
+    # ---- one member's material, pore-pressure model and numerics from the study and the member's values
 
-def _bounds(spec) -> list[float]:
-    if isinstance(spec, (int, float)):
-        return [float(spec)]
-    if isinstance(spec, Fixed):
-        return [spec.value]
-    if isinstance(spec, Choice):
-        return list(spec.values)
-    if isinstance(spec, (Uniform, TruncNormal)):
-        return [spec.low, spec.high]
-    return [spec.mean]
+    def scene_source(self):
+        """The registered built-in scene this study names, or None for a DEM scene."""
+        return scenes.get(self.scene.experiment) if self.scene.experiment is not None else None
+
+    def nominal_values(self) -> dict[str, float]:
+        """One value per declared parameter: fixed values, the first listed value, a distribution's median."""
+        return {k: fixed_value(s) if fixed_value(s) is not None else s.nominal for k, s in self.parameters.items()}
+
+    def member_material(self, values: dict[str, float]) -> Material:
+        """The built-in scene's material (or the solver's default), then [material], then the member's values;
+        raises ValueError from :class:`solver.Material`'s own checks."""
+        src = self.scene_source()
+        base = src.material if src is not None else Material()
+        kw = {f.name: getattr(base, f.name) for f in fields(Material)}
+        kw.update(self.material)
+        kw.update({k: v for k, v in values.items() if PARAMETERS[k].group == "material"})
+        return Material(**kw)
+
+    def member_pore_pressure(self, values: dict[str, float]) -> PorePressure | None:
+        """The built-in scene's pore-pressure model with [pore_pressure] and the member's values on top; None for
+        a study without one (then varying one of its parameters is an error, not silently ignored)."""
+        src = self.scene_source()
+        pp = src.pore_pressure if src is not None else None
+        if self.pore_pressure is not None:
+            pp = replace(pp, **self.pore_pressure) if pp is not None else PorePressure(**self.pore_pressure)
+        over = {k: v for k, v in values.items() if PARAMETERS[k].group == "pore_pressure"}
+        if over and pp is None:
+            raise ValueError(f"parameters {sorted(over)} belong to the pore-pressure model, and this study has "
+                             f"none: add a [pore_pressure] section (or remove them)")
+        return replace(pp, **over) if over else pp
+
+    def member_numerics(self, values: dict[str, float]) -> dict:
+        """``{dx, order, cfl, t_end}`` of one member: [numerics] with the member's values on top."""
+        num = self.numerics.model_dump()
+        for k, v in values.items():
+            if PARAMETERS[k].group == "numerics":
+                num[k] = int(v) if k == "order" else float(v)
+        return num
+
+
+def _known_keys(d: dict, allowed: tuple, section: str) -> dict:
+    bad = sorted(set(d) - set(allowed))
+    if bad:
+        raise ValueError(f"unknown {section} field(s) {bad}; the fields are {sorted(allowed)}")
+    return d
 
 
 def _format(err: ValidationError, path: str) -> str:
     lines = []
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"] if not isinstance(p, int) or True)
+        loc = ".".join(str(p) for p in e["loc"])
+        msg = e["msg"].removeprefix("Value error, ")
         val = e.get("input")
+        if not loc:
+            lines.append(f"{path}: {msg}")
+            continue
         shown = repr(val) if not isinstance(val, dict) or len(repr(val)) < 80 else "{...}"
-        lines.append(f"{path}: {loc or '(top)'}: {e['msg']} (got {shown})")
+        lines.append(f"{path}: {loc}: {msg} (got {shown})")
     return "\n".join(lines)
 
 
 def load_study(path) -> Study:
-    """Read and validate a study file; raises ValueError with one line per problem."""
+    """Read and validate a study file; raises ValueError with one line per problem.
+
+    Besides the file's own fields this builds the nominal member's material and pore-pressure model once, so
+    that their range and consistency checks (``phi_bed <= phi_int``, ``rho_f <= rho``, ...) run now, before
+    anything runs.
+    """
     path = Path(path)
     if not path.exists():
         raise ValueError(f"study file {str(path)!r} does not exist")
@@ -231,14 +178,10 @@ def load_study(path) -> Study:
         study = Study.model_validate(data)
     except ValidationError as err:
         raise ValueError(_format(err, str(path))) from None
-    _check_material(study, path)
-    return study
-
-
-def _check_material(study: Study, path: Path) -> None:
-    """Build the nominal material and pore-pressure model once so that their own range checks run now."""
-    from .task import build_member_inputs, nominal_values
+    nominal = study.nominal_values()
     try:
-        build_member_inputs(study, nominal_values(study), scene=False)
-    except ValueError as exc:
-        raise ValueError(f"{path}: {exc}") from None
+        study.member_material(nominal)
+        study.member_pore_pressure(nominal)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: the nominal member: {exc}") from None
+    return study

@@ -9,19 +9,21 @@ from __future__ import annotations
 import math
 import time
 import traceback
-from dataclasses import replace
 
 import numpy as np
 import xarray as xr
 
 import solver
-from solver import Material, PorePressure, Scene, Terrain, simulate
+from solver import simulate
+from solver._provenance import source_digest
 from solver.deposit import deposit_summary
 
-from .study import PARAMETERS, Study
+from .inputs import build_member_inputs
+from .schema import PARAMETERS
+from .status import STATUS_DONE, STATUS_FAILED
+from .study import Study
 
 STOP_CODES = {"t_end": 0, "at_rest": 1, "kinetic_energy": 2, "no_mass": 3, "max_steps": 4}
-STATUS_PENDING, STATUS_DONE, STATUS_FAILED = 0, 1, 2
 
 SCALARS = {
     "runout": ("m", "distal limit of the deposit along x", "f8"),
@@ -48,74 +50,6 @@ MAP_ATTRS = {
     "arrival_time": ("s", "first time the depth exceeded the arrival threshold"),
     "lambda_at_rest": ("1", "basal pore-pressure ratio when the cell came to rest"),
 }
-
-
-def nominal_values(study: Study) -> dict[str, float]:
-    """One value per declared parameter: fixed values, the first listed value, a distribution's centre."""
-    from .params import _ppf, fixed_value
-    from .study import Choice
-    out = {}
-    for k, s in study.parameters.items():
-        v = fixed_value(s)
-        if v is None:
-            v = float(s.values[0]) if isinstance(s, Choice) else float(_ppf(s, np.array([0.5]))[0])
-        out[k] = v
-    return out
-
-
-def build_member_inputs(study: Study, values: dict[str, float], scene: bool = True):
-    """(scene, material, pore_pressure, numerics dict) of one member; raises ValueError on invalid values."""
-    from studies.experiments import EXPERIMENTS
-    exp = EXPERIMENTS.get(study.scene.experiment) if study.scene.experiment else None
-    base = exp.material if exp is not None else Material()
-    mat_kw = {f: getattr(base, f) for f in ("phi_bed", "phi_int", "lambda0", "rho", "rho_f", "viscosity",
-                                            "fluid_fraction", "earth_pressure", "k_strain")}
-    mat_kw.update(study.material)
-    for k in ("phi_bed", "phi_int", "lambda0", "rho", "rho_f", "viscosity", "fluid_fraction", "k_strain"):
-        if k in values:
-            mat_kw[k] = values[k]
-    material = Material(**mat_kw)
-    pp = exp.pore_pressure if exp is not None else None
-    if study.pore_pressure is not None:
-        pp = PorePressure(**study.pore_pressure)
-    if pp is not None:
-        over = {k: values[k] for k in ("d_body", "d_snout", "ramp_time") if k in values}
-        pp = replace(pp, **over)
-    num = study.numerics.model_dump()
-    for k in ("dx", "cfl"):
-        if k in values:
-            num[k] = values[k]
-    if "order" in values:
-        if values["order"] not in (1.0, 2.0):
-            raise ValueError(f"order must be 1 or 2, got {values['order']}")
-        num["order"] = int(values["order"])
-    sc = None
-    if scene:
-        sc = _scene(study, exp, num["dx"], values.get("volume_scale", 1.0))
-    return sc, material, pp, num
-
-
-def _scene(study: Study, exp, dx, volume_scale) -> Scene:
-    if exp is not None:
-        sc = exp.scene(dx)
-    else:
-        terrain = Terrain.from_file(study.scene.dem, dx=study.scene.dem_dx)
-        if dx is not None and not math.isclose(dx, terrain.dx):
-            raise ValueError(f"numerics.dx = {dx} differs from the DEM's cell size {terrain.dx}; resample the DEM")
-        if study.scene.release is not None:
-            depth = Terrain.from_file(study.scene.release, dx=study.scene.dem_dx).z
-            if depth.shape != terrain.shape:
-                raise ValueError(f"release raster shape {depth.shape} differs from the DEM's {terrain.shape}")
-            depth = np.clip(depth, 0.0, None)
-        else:
-            e = study.scene.release_ellipse
-            X, Y = np.meshgrid(terrain.x, terrain.y)
-            r2 = ((X - e["x"]) / e["rx"]) ** 2 + ((Y - e["y"]) / e["ry"]) ** 2
-            depth = e["depth"] * np.clip(1.0 - r2, 0.0, None)
-        sc = Scene(terrain, depth, boundary=study.scene.boundary)
-    if volume_scale != 1.0:
-        sc = Scene(sc.terrain, sc.depth * volume_scale, walls=sc.walls, boundary=sc.edges)
-    return sc
 
 
 def run_member(study: Study, index: int, values: dict[str, float], member_hash: int) -> xr.Dataset:
@@ -183,9 +117,18 @@ def gauge_times(study: Study) -> np.ndarray:
 
 
 def parameter_attrs(name: str) -> dict:
-    units, lo, hi, doc = PARAMETERS[name]
-    return dict(units=units, long_name=doc, valid_min=lo, valid_max=hi)
+    """CF attributes of a parameter coordinate, from the parameter's declaration."""
+    p = PARAMETERS[name]
+    attrs = dict(units=p.units, long_name=p.doc, allowed_range=p.interval)
+    if math.isfinite(p.lo):
+        attrs["valid_min"] = p.lo
+    if math.isfinite(p.hi):
+        attrs["valid_max"] = p.hi
+    return attrs
 
 
 def solver_version() -> str:
-    return solver.__version__
+    """What names the solver in member hashes and stores: the package version and the digest of the solver's
+    sources and toolchain (:func:`solver._provenance.source_digest`), e.g. ``0.2.0+449d495a6741b99f``.  Any change
+    of a kernel's source, an inlined helper, the LLVM options or the numba / llvmlite version changes it."""
+    return f"{solver.__version__}+{source_digest()}"

@@ -1,28 +1,28 @@
-"""Built-in scenes that run in seconds: what ``runout scene NAME`` runs.
-
-Each entry returns ``(scene, material, t_end, deposit_threshold, release_x, description)``.
-"""
+"""Built-in scenes that run in seconds: what ``runout scene NAME`` runs (besides the paper's experiments), and
+what a study file may name as ``experiment = "collapse"`` or ``"slope"``."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Callable
+
 import numpy as np
 
-from solver import Material, Scene, Terrain
+from solver import Material, PorePressure, Scene, Terrain
 
-SAND = dict(phi_bed=29.0, phi_int=40.0, rho=1600.0)   # Denlinger & Iverson (2001), Table 1
+SAND = Material(phi_bed=29.0, phi_int=40.0, rho=1600.0)   # Denlinger & Iverson (2001), Table 1
 
 
-def collapse(dx: float = 0.005):
+def collapse_scene(dx: float) -> Scene:
     """A 10 cm wide, 5 cm tall square column of dry sand released on a flat Formica-like bed (2-D)."""
     n = int(round(0.6 / dx))
     t = Terrain.from_dem(np.zeros((n, n)), dx=dx, x0=-0.3, y0=-0.3)
     X, Y = np.meshgrid(t.x, t.y)
     h0 = np.where((np.abs(X) < 0.05) & (np.abs(Y) < 0.05), 0.05, 0.0)
-    return (Scene(t, h0), Material(**SAND), 10.0, 1e-3, 0.0,
-            "granular collapse: 10 x 10 x 5 cm sand column on a flat bed")
+    return Scene(t, h0)
 
 
-def slope(dx: float = 0.005):
+def slope_scene(dx: float) -> Scene:
     """Sand wedge behind a gate on a 31.4 deg plane that bends into a horizontal runout (1-D flume section)."""
     nx = int(round(1.6 / dx))
     t = Terrain.profile((31.4, 0.0), breaks=(1.0,), radii=(0.1,), nx=nx, dx=dx)
@@ -30,8 +30,34 @@ def slope(dx: float = 0.005):
     # level-topped wedge against a vertical gate: bed-normal depth 3.59 cm at the gate, 8.1 cm long on the bed
     h0 = np.clip(0.0359 * (t.x - (gate - 0.081)) / 0.081, 0.0, None)
     h0 = np.where(t.x < gate, h0, 0.0)
-    return (Scene(t, h0[None, :]), Material(**SAND), 5.0, 1e-3, float(t.x[h0 > 0].mean()),
-            "sand wedge released on a 31.4 deg plane into a horizontal runout")
+    return Scene(t, h0[None, :])
 
 
-SCENES = {"collapse": collapse, "slope": slope}
+@dataclass(frozen=True)
+class QuickScene:
+    """A scene source for the registry (:mod:`ensemble.scenes`): a builder at a cell size and its defaults."""
+
+    description: str
+    build: Callable[[float], Scene]
+    dx: float                       # default cell size (m)
+    t_end: float                    # s; runs stop earlier when the mass is at rest
+    threshold: float                # thickness that counts as deposit (m)
+    material: Material = SAND
+    pore_pressure: PorePressure | None = None
+
+    def scene(self, dx: float | None = None) -> Scene:
+        return self.build(self.dx if dx is None else dx)
+
+
+SCENES = {
+    "collapse": QuickScene("granular collapse: 10 x 10 x 5 cm sand column on a flat bed", collapse_scene, 0.005,
+                           10.0, 1e-3),
+    "slope": QuickScene("sand wedge released on a 31.4 deg plane into a horizontal runout", slope_scene, 0.005, 5.0,
+                        1e-3),
+}
+
+
+def register_scenes(register) -> None:
+    """Entry point ``runout.scenes``: make these scenes available to ``runout scene`` and study files."""
+    for name, source in SCENES.items():
+        register(name, source)

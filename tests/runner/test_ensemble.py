@@ -15,7 +15,7 @@ import xarray as xr
 from ensemble import store
 from ensemble.runner import run_study
 from ensemble.study import load_study
-from ensemble.task import build_member_inputs
+from ensemble.inputs import build_member_inputs
 from solver import simulate
 
 ROOT = Path(__file__).resolve().parents[2]

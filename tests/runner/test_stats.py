@@ -61,9 +61,9 @@ def test_designs_sample_the_declared_distributions():
 
 
 def test_sobol_indices_of_a_linear_model():
-    # y = 3 x1 + x2 with independent uniform inputs on [0, 1]: S1 = ST = (9/10, 1/10) exactly
+    # y = 3 x1 + x2 with independent uniform inputs of unit width: S1 = ST = (9/10, 1/10) exactly
     s = _study({"phi_bed": {"dist": "uniform", "low": 0.0, "high": 1.0},
-                "phi_int": {"dist": "uniform", "low": 0.0, "high": 1.0}},
+                "phi_int": {"dist": "uniform", "low": 1.0, "high": 2.0}},
                {"kind": "saltelli", "n": 1024, "seed": 3})
     m = members(s)
     y = 3 * m["phi_bed"] + m["phi_int"]
@@ -76,3 +76,4 @@ def test_sobol_indices_of_a_linear_model():
     assert idx["phi_bed"]["ST"] == pytest.approx(0.9, abs=0.05)
     with pytest.raises(ValueError, match="saltelli"):
         sobol_indices(ds.assign_attrs(design="lhs"))
+

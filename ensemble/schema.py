@@ -1,0 +1,274 @@
+"""The vocabulary of a study file: every parameter a member can vary, declared once, and the models of its sections.
+
+:data:`PARAMETERS` is not written here by hand: it is read from the declarations themselves, the numeric fields of
+:class:`solver.Material` and :class:`solver.PorePressure` (their dataclass ``metadata``: units, range, meaning,
+default), the fields of :class:`Numerics` below that a member can vary, and the scene's ``volume_scale``.  Study
+validation, the store's coordinate attributes and the README's table of parameters (:func:`markdown_table`;
+``python -m ensemble.schema`` prints it) are all generated from it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import MISSING, dataclass
+from typing import Annotated, Literal, Union
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from scipy import stats
+
+from solver.material import Material, interval, number, parameters
+from solver.pore_pressure import PorePressure
+
+from . import scenes
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One parameter a member can vary: where it belongs, its units, allowed range, meaning and default."""
+
+    name: str
+    group: str                          # "material" | "pore_pressure" | "scene" | "numerics"
+    units: str
+    lo: float
+    hi: float
+    doc: str
+    default: object = None
+    lo_open: bool = False
+    hi_open: bool = False
+    values: tuple | None = None         # the only values allowed (the order of the scheme: 1 or 2)
+
+    @property
+    def interval(self) -> str:
+        if self.values is not None:
+            return " or ".join(f"{v:g}" for v in self.values)
+        return interval(self.lo, self.hi, self.lo_open, self.hi_open)
+
+    def contains(self, v: float) -> bool:
+        v = float(v)
+        if self.values is not None:
+            return v in self.values
+        return math.isfinite(v) and (self.lo < v if self.lo_open else self.lo <= v) and \
+            (v < self.hi if self.hi_open else v <= self.hi)
+
+
+def _from_field(f, group: str) -> Parameter:
+    m = f.metadata
+    default = None if f.default is MISSING else f.default
+    return Parameter(f.name, group, m["units"], *m["range"], m["doc"], default, m["lo_open"], m["hi_open"])
+
+
+def _numeric(default, units: str, lo: float, hi: float, doc: str, lo_open: bool = False, hi_open: bool = False,
+             values: tuple | None = None):
+    """A field of :class:`Numerics` that a member can vary, declared with its units and range (checked on load)."""
+    info = dict(units=units, range=(lo, hi), lo_open=lo_open, hi_open=hi_open, values=values)
+    return Field(default=default, description=doc, json_schema_extra={"runout_parameter": info})
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Numerics(_Strict):
+    dx: float | None = _numeric(None, "m", 1e-5, 1e4, "cell size (default: the scene's own)")
+    order: Literal[1, 2] = _numeric(1, "1", 1, 2, "order of the scheme", values=(1, 2))
+    cfl: float = _numeric(0.8, "1", 0.0, 1.0, "Courant number", lo_open=True)
+    t_end: float = Field(default=60.0, gt=0, description="end time (s); a run ends earlier when the mass is at rest")
+
+    @field_validator("dx", "order", "cfl")
+    @classmethod
+    def _declared_range(cls, v, info: ValidationInfo):
+        p = PARAMETERS[info.field_name]
+        if v is not None and not p.contains(v):
+            raise ValueError(f"{info.field_name} must lie in {p.interval}, got {v!r}")
+        return v
+
+
+def _numerics_parameters() -> list[Parameter]:
+    out = []
+    for name, f in Numerics.model_fields.items():
+        extra = (f.json_schema_extra or {}).get("runout_parameter")
+        if extra is not None:
+            out.append(Parameter(name, "numerics", extra["units"], *extra["range"], f.description, f.default,
+                                 extra["lo_open"], extra["hi_open"], extra["values"]))
+    return out
+
+
+VOLUME_SCALE = Parameter("volume_scale", "scene", "1", 1e-3, 1e3, "factor on the released volume (depths scaled)",
+                         1.0)
+
+PARAMETERS: dict[str, Parameter] = {
+    p.name: p for p in (
+        [_from_field(f, "material") for f in parameters(Material).values()]
+        + [_from_field(f, "pore_pressure") for f in parameters(PorePressure).values()]
+        + [VOLUME_SCALE] + _numerics_parameters())}
+
+
+# defaults that are not a plain number
+_SHOWN_DEFAULTS = {"dx": "the scene's", "lambda_hydrostatic": "rho_f / rho", "decay_constant": "π²/4"}
+
+
+def markdown_table() -> str:
+    """The table of every parameter a study can vary, as it appears in the README."""
+    rows = ["| parameter | of | units | allowed | default | meaning |", "| --- | --- | --- | --- | --- | --- |"]
+    for p in PARAMETERS.values():
+        allowed = p.interval.replace("inf", "∞")
+        default = _SHOWN_DEFAULTS.get(p.name) or number(p.default)
+        rows.append(f"| `{p.name}` | {p.group.replace('_', ' ')} | {p.units} | {allowed} | {default} | {p.doc} |")
+    return "\n".join(rows)
+
+
+# ---- parameter specifications of a study file's [parameters] section
+
+
+class Fixed(_Strict):
+    value: float
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return np.full(np.shape(u), self.value)
+
+
+class Choice(_Strict):
+    values: list[float] = Field(min_length=1)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        idx = np.minimum((np.asarray(u) * len(self.values)).astype(int), len(self.values) - 1)
+        return np.asarray(self.values, float)[idx]
+
+    @property
+    def nominal(self) -> float:
+        return float(self.values[0])
+
+
+def _check_order(spec):
+    if not spec.low < spec.high:
+        raise ValueError(f"low must be < high, got low = {spec.low}, high = {spec.high}")
+    return spec
+
+
+class _Distribution(_Strict):
+    @property
+    def nominal(self) -> float:
+        """The median: the value a nominal member takes."""
+        return float(self.ppf(np.array([0.5]))[0])
+
+
+class Uniform(_Distribution):
+    dist: Literal["uniform"]
+    low: float
+    high: float
+
+    _order = model_validator(mode="after")(_check_order)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return self.low + u * (self.high - self.low)
+
+
+class LogUniform(Uniform):
+    dist: Literal["loguniform"]
+
+    @model_validator(mode="after")
+    def _positive(self):
+        if self.low <= 0:
+            raise ValueError(f"loguniform needs low > 0, got {self.low}")
+        return self
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return np.exp(math.log(self.low) + u * (math.log(self.high) - math.log(self.low)))
+
+
+class Normal(_Distribution):
+    dist: Literal["normal"]
+    mean: float
+    sd: float = Field(gt=0)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        return stats.norm.ppf(np.clip(u, 1e-12, 1 - 1e-12), loc=self.mean, scale=self.sd)
+
+
+class TruncNormal(_Distribution):
+    dist: Literal["truncnormal"]
+    mean: float
+    sd: float = Field(gt=0)
+    low: float
+    high: float
+
+    _order = model_validator(mode="after")(_check_order)
+
+    def ppf(self, u: np.ndarray) -> np.ndarray:
+        a, b = (self.low - self.mean) / self.sd, (self.high - self.mean) / self.sd
+        return stats.truncnorm.ppf(u, a, b, loc=self.mean, scale=self.sd)
+
+
+Distribution = Annotated[Union[Uniform, LogUniform, Normal, TruncNormal], Field(discriminator="dist")]
+ParamSpec = Union[Fixed, Choice, Distribution, float]
+
+
+def fixed_value(spec) -> float | None:
+    """The value of a parameter spec that does not vary (a number or ``{value = ...}``), else None."""
+    if isinstance(spec, (float, int)):
+        return float(spec)
+    if isinstance(spec, Fixed):
+        return spec.value
+    return None
+
+
+def spec_bounds(spec) -> list[float]:
+    """The values of a spec that must lie in the parameter's allowed range."""
+    if isinstance(spec, (int, float)):
+        return [float(spec)]
+    if isinstance(spec, Fixed):
+        return [spec.value]
+    if isinstance(spec, Choice):
+        return list(spec.values)
+    if isinstance(spec, (Uniform, TruncNormal)):
+        return [spec.low, spec.high]
+    return [spec.mean]
+
+
+# ---- the other sections
+
+
+class SceneSpec(_Strict):
+    experiment: str | None = None
+    dem: str | None = None
+    dem_dx: float | None = Field(default=None, gt=0)
+    release: str | None = None
+    release_ellipse: dict | None = None      # {x, y, rx, ry, depth}: a paraboloid cap of bed-normal depth
+    boundary: Literal["wall", "open"] = "open"
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.experiment is None) == (self.dem is None):
+            raise ValueError("give exactly one of scene.experiment (a built-in experiment) or scene.dem (a file)")
+        if self.experiment is not None:
+            scenes.get(self.experiment)          # ValueError naming the registered experiments
+        if self.dem is not None and (self.release is None) == (self.release_ellipse is None):
+            raise ValueError("a DEM scene needs exactly one of scene.release (a depth raster) or "
+                             "scene.release_ellipse")
+        if self.release_ellipse is not None:
+            need = {"x", "y", "rx", "ry", "depth"}
+            if set(self.release_ellipse) != need:
+                raise ValueError(f"release_ellipse needs exactly the keys {sorted(need)}, "
+                                 f"got {sorted(self.release_ellipse)}")
+        return self
+
+
+MAPS = ("thickness", "max_depth", "max_speed", "arrival_time", "lambda_at_rest")
+
+
+class Outputs(_Strict):
+    maps: list[Literal["thickness", "max_depth", "max_speed", "arrival_time", "lambda_at_rest"]] = ["thickness"]
+    gauges: list[tuple[float, float]] = []
+    gauge_dt: float = Field(default=0.1, gt=0)
+    threshold: float | None = Field(default=None, gt=0)
+
+
+class Design(_Strict):
+    kind: Literal["grid", "random", "lhs", "sobol", "saltelli"] = "lhs"
+    n: int = Field(default=16, ge=1, le=10_000_000)
+    seed: int = 0
+
+
+if __name__ == "__main__":
+    print(markdown_table())
