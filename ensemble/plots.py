@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 
-from .stats import exceedance_probability, successful
+from .stats import exceedance_probability, parameter_names, successful
 
 
 def plot_all(ds: xr.Dataset, out: Path, threshold: float | None = None) -> list[Path]:
@@ -21,7 +21,7 @@ def plot_all(ds: xr.Dataset, out: Path, threshold: float | None = None) -> list[
     ok = successful(ds)
     if ok.sizes["member"] == 0:
         raise ValueError("the store holds no successful member yet; nothing to plot")
-    names = [c for c in ds.coords if ds[c].dims == ("member",) and c != "member"]
+    names = parameter_names(ds)
     if "thickness" in ds:
         thr = threshold if threshold is not None else float(ds.attrs.get("deposit_threshold_m", 1e-3)) \
             if isinstance(ds.attrs.get("deposit_threshold_m"), (int, float)) else 1e-3

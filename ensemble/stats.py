@@ -11,6 +11,23 @@ import xarray as xr
 from .status import STATUS_DONE
 
 
+def parameter_names(ds: xr.Dataset) -> list[str]:
+    """The varied parameters of a stored ensemble in the study file's order, the order of the design's columns.
+
+    A store records it in its ``varied_parameters`` attribute: zarr returns coordinates sorted by name, so their
+    order is not the sample's.  A dataset without the attribute (built in memory, or a store of runout 0.1) falls
+    back to its parameter coordinates in the order it holds them.
+    """
+    coords = [c for c in ds.coords if ds[c].dims == ("member",) and c != "member"]
+    declared = ds.attrs.get("varied_parameters")
+    if declared is None:
+        return coords
+    names = json.loads(declared) if isinstance(declared, str) else list(declared)
+    if sorted(names) != sorted(coords):
+        raise ValueError(f"the store's varied_parameters {names} do not match its parameter coordinates {coords}")
+    return names
+
+
 def successful(ds: xr.Dataset) -> xr.Dataset:
     """The members whose status is done."""
     return ds.isel(member=np.flatnonzero(ds["status"].values == STATUS_DONE))
@@ -51,7 +68,7 @@ def sobol_indices(ds: xr.Dataset, var: str = "runout") -> dict:
     from SALib.analyze import sobol
     if ds.attrs.get("design") != "saltelli":
         raise ValueError(f"sobol_indices needs a saltelli design, this store holds design = {ds.attrs.get('design')!r}")
-    names = [c for c in ds.coords if ds[c].dims == ("member",) and c != "member"]
+    names = _saltelli_order(ds)
     if not np.all(ds["status"].values == STATUS_DONE):
         raise ValueError("sobol_indices needs every member of the Saltelli design done; run the study to the end "
                          "(and --retry-failed)")
@@ -64,9 +81,42 @@ def sobol_indices(ds: xr.Dataset, var: str = "runout") -> dict:
                     ST_conf=float(res["ST_conf"][k])) for k, n in enumerate(names)}
 
 
+def _saltelli_columns(ds: xr.Dataset, names: list[str]) -> list[str] | None:
+    """The parameters in the order of a Saltelli sample's columns, read from the sample itself, or None where it
+    cannot tell.  SALib's rows come in blocks of d + 2, (A, AB_1, ..., AB_d, B), and AB_i differs from A in
+    column i alone."""
+    d = len(names)
+    x = np.column_stack([ds[n].values for n in names]) if d else np.zeros((ds.sizes["member"], 0))
+    if d == 0 or x.shape[0] % (d + 2):
+        return None
+    blocks = x.reshape(-1, d + 2, d)
+    order = []
+    for i in range(d):
+        cols = np.flatnonzero(np.any(blocks[:, 1 + i] != blocks[:, 0], axis=0))
+        if cols.size != 1:
+            return None
+        order.append(names[cols[0]])
+    return order if len(set(order)) == d else None
+
+
+def _saltelli_order(ds: xr.Dataset) -> list[str]:
+    """The design's column order: the store's declared order, checked against the sample where it can be."""
+    names = parameter_names(ds)
+    seen = _saltelli_columns(ds, names)
+    if "varied_parameters" in ds.attrs:
+        if seen is not None and seen != names:
+            raise ValueError(f"the store declares its parameters as {names}, but its Saltelli sample varies them in "
+                             f"the order {seen}")
+        return names
+    if seen is None and len(names) > 1:
+        raise ValueError(f"cannot tell the order of the Saltelli design's columns ({names}): the store does not "
+                         f"record it (varied_parameters) and the sample does not show it")
+    return seen or names
+
+
 def summary(ds: xr.Dataset) -> str:
     st = ds["status"].values
-    names = [c for c in ds.coords if ds[c].dims == ("member",) and c != "member"]
+    names = parameter_names(ds)
     lines = [ds.attrs.get("title", "runout ensemble"),
              f"  {st.size} members: {int((st == 1).sum())} done, {int((st == 2).sum())} failed, "
              f"{int((st == 0).sum())} pending; design {ds.attrs.get('design')} (seed {ds.attrs.get('seed')}), "

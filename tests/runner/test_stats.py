@@ -77,3 +77,34 @@ def test_sobol_indices_of_a_linear_model():
     with pytest.raises(ValueError, match="saltelli"):
         sobol_indices(ds.assign_attrs(design="lhs"))
 
+
+def test_sobol_indices_from_a_reopened_store_follow_the_declared_order(tmp_path):
+    """Declared as (phi_int, phi_bed), the sample's first column is phi_int; zarr lists the coordinates sorted
+    (phi_bed first), and the indices must still come back for the right parameters."""
+    import zarr
+
+    from ensemble import store
+    from solver import Scene, Terrain
+    s = Study.model_validate(dict(name="s", scene=dict(experiment="sand_flume_wide"), outputs=dict(maps=[]),
+                                  parameters={"phi_int": {"dist": "uniform", "low": 41.0, "high": 45.0},
+                                              "phi_bed": {"dist": "uniform", "low": 20.0, "high": 30.0}},
+                                  design=dict(kind="saltelli", n=1024, seed=3)))
+    m = members(s)
+    n = m["_n"]
+    t = Terrain.plane(20.0, nx=4, ny=2, dx=0.1)
+    out = tmp_path / "s.zarr"
+    store.create(out, s, m, np.zeros(n, np.int64), Scene(t, np.zeros(t.shape)))
+    g = zarr.open_group(str(out), mode="r+")
+    g["runout"][:] = 3 * (m["phi_int"] - 41.0) / 4.0 + (m["phi_bed"] - 20.0) / 10.0   # S1 = (0.9, 0.1)
+    g["status"][:] = np.ones(n, "i1")
+    ds = xr.open_zarr(out)
+    assert [c for c in ds.coords if c.startswith("phi")] == ["phi_bed", "phi_int"]     # sorted by zarr
+    idx = sobol_indices(ds)
+    assert idx["phi_int"]["S1"] == pytest.approx(0.9, abs=0.05) and idx["phi_bed"]["S1"] == pytest.approx(0.1, abs=0.05)
+    # a dataset that does not record the order (a store of runout 0.1): read from the Saltelli sample itself
+    legacy = ds.copy()
+    del legacy.attrs["varied_parameters"]
+    assert sobol_indices(legacy)["phi_int"]["S1"] == pytest.approx(0.9, abs=0.05)
+    swapped = ds.assign_attrs(varied_parameters='["phi_bed", "phi_int"]')
+    with pytest.raises(ValueError, match="varies them in the order"):
+        sobol_indices(swapped)
