@@ -102,10 +102,9 @@ def _plot(args) -> int:
 
 
 def _check_store(path) -> None:
-    from pathlib import Path
-    p = Path(path)
-    if not (p / "zarr.json").exists():
-        raise ValueError(f"{path!s} is not a runout results store (no zarr.json); make one with runout run")
+    from .store import is_store
+    if not is_store(path):
+        raise ValueError(f"{path!s} is not a runout results store; make one with runout run")
 
 
 class _Version(argparse.Action):
@@ -144,7 +143,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--members", type=int, default=None, help="run only the first K members of the design")
     r.add_argument("--batch", type=int, default=1, help="members per dask task (for very short members)")
     r.add_argument("--retry-failed", action="store_true", help="run failed members again")
-    r.add_argument("--fresh", action="store_true", help="replace an existing store")
+    r.add_argument("--fresh", action="store_true", help="replace an existing store (only a runout store is ever "
+                   "deleted)")
     r.set_defaults(func=_run)
     o = sub.add_parser("open", help="summarise a results store")
     o.add_argument("store")

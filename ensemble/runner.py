@@ -26,6 +26,7 @@ from .study import Study
 from .task import failed_member, run_member, solver_version
 
 
+
 @dataclass
 class RunReport:
     computed: list
@@ -77,6 +78,19 @@ def _warm_up() -> None:
     simulate(Scene(t, _np.full(t.shape, 0.01)), Material(), 0.01, order=2)
 
 
+def check_out(out: Path, fresh: bool) -> None:
+    """Refuse an ``--out`` that exists and is not a runout store: it is neither resumed nor, with ``fresh``,
+    deleted (``--out .`` must never remove a working directory)."""
+    if not out.exists() and not out.is_symlink():
+        return
+    if out.is_symlink() and fresh:
+        raise ValueError(f"--out {out} is a symbolic link; give the store's own path to replace it")
+    if not store.is_store(out):
+        what = "a folder" if out.is_dir() else "a file" if out.exists() else "a broken link"
+        raise ValueError(f"--out {out} is {what} that is not a runout results store; refusing to "
+                         f"{'delete' if fresh else 'write into'} it: give a new path, or a store to resume")
+
+
 def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -100,7 +114,10 @@ def plan(study: Study, limit: int | None):
 def run_study(study: Study, out, workers: int | None = None, scheduler: str | None = None,
               limit: int | None = None, retry_failed: bool = False, batch: int = 1, progress: bool = True,
               fresh: bool = False) -> RunReport:
+    if not str(out).strip():
+        raise ValueError(f"--out must name a results store (a new path, or a store to resume), got {str(out)!r}")
     out = Path(out)
+    check_out(out, fresh)
     table, rows, hashes, todo_limit = plan(study, limit)
     template_scene = member_scene(study, rows[0])
     if fresh and out.exists():
