@@ -1,5 +1,5 @@
 """Member inputs: what the solver is called with for one member of a study (scene, material, pore pressure,
-numerics)."""
+numerics), and the small version of it that compiles the kernels a study needs before any worker starts."""
 
 from __future__ import annotations
 
@@ -10,6 +10,8 @@ import numpy as np
 from solver import Scene, Terrain
 
 from .study import Study
+
+WARM_UP_CELLS = 4096       # about this many cells at most in the warm-up scene
 
 
 def build_member_inputs(study: Study, values: dict[str, float], scene: bool = True):
@@ -55,3 +57,37 @@ def _scaled(sc: Scene, volume_scale: float) -> Scene:
     if volume_scale == 1.0:
         return sc
     return Scene(sc.terrain, sc.depth * volume_scale, walls=sc.walls, boundary=sc.edges)
+
+
+def warm_up_inputs(study: Study, values: dict[str, float]):
+    """Inputs of a run that takes the code paths of the member with ``values`` (the same kind of terrain, walls,
+    edges, material, pore-pressure model and outputs) on a coarse copy of its scene, of about
+    :data:`WARM_UP_CELLS` cells at most: running it compiles (or loads from numba's cache) the kernels the
+    members use, in a fraction of a member's time.
+
+    Returns ``(scene, material, pore_pressure, numerics dict)``; the scene is the member's own where no coarse
+    copy keeps some released mass.
+    """
+    scene, material, pp, num = build_member_inputs(study, values)
+    t = scene.terrain
+    k = max(1, math.ceil(math.sqrt(t.shape[0] * t.shape[1] / WARM_UP_CELLS)))
+    coarse = None
+    src = study.scene_source()
+    while k > 1 and coarse is None:
+        try:
+            if src is not None:
+                coarse = _scaled(src.scene(t.dx * k), values.get("volume_scale", 1.0))
+            else:
+                z, h = t.z[::k, ::k], scene.depth[::k, ::k]
+                if min(z.shape) == 1 and min(t.shape) > 1:
+                    raise ValueError("a coarse copy of a 2-D grid must stay 2-D")
+                ct = Terrain.from_dem(z, dx=t.dx * k, dy=t.dy * k, x0=float(t.x[0]) - 0.5 * t.dx,
+                                      y0=float(t.y[0]) - 0.5 * t.dy)
+                walls = scene.walls[::k, ::k] if scene.walls is not None else None
+                coarse = Scene(ct, h, walls=walls, boundary=scene.edges)
+            if coarse.volume <= 0.0 or (min(coarse.terrain.shape) == 1) != (min(t.shape) == 1):
+                coarse = None
+        except ValueError:
+            coarse = None
+        k = k // 2 if coarse is None else k
+    return (coarse if coarse is not None else scene), material, pp, num

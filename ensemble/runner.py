@@ -12,6 +12,8 @@ import logging
 import os
 import shutil
 import signal
+import sys
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,12 +21,14 @@ from pathlib import Path
 import numpy as np
 
 from . import store
-from .inputs import member_scene
+from .inputs import member_scene, warm_up_inputs
 from .params import member_hash, members, varied
 from .status import STATUS_DONE, STATUS_FAILED
 from .study import Study
 from .task import failed_member, run_member, solver_version
 
+COMPILING = "compiling solver kernels (first run only, cached afterwards) ..."
+COLD_AFTER = 1.0        # s: a warm-up still running after this long is compiling, not loading the cache
 
 
 @dataclass
@@ -69,13 +73,59 @@ def run_members(study: Study, batch: list, threads: int = 1) -> list:
     return [run_member(study, i, v, h) for i, v, h in batch]
 
 
-def _warm_up() -> None:
-    """Import the solver and load (or compile) its numba cache in this process."""
-    import numpy as _np
-    from solver import Material, Scene, Terrain, simulate
-    t = Terrain.plane(30.0, nx=8, ny=2, dx=0.1)
-    simulate(Scene(t, _np.full(t.shape, 0.01)), Material(), 0.01, order=1)
-    simulate(Scene(t, _np.full(t.shape, 0.01)), Material(), 0.01, order=2)
+def warm_up(study: Study, values: dict, orders=(1,)) -> float:
+    """Run the study's code paths once on a coarse copy of its scene (:func:`ensemble.inputs.warm_up_inputs`),
+    in this process, so that numba compiles (or loads from its cache) the kernels the members use, once for each
+    order of the scheme in ``orders``.  Returns the seconds it took."""
+    from solver import simulate
+    t0 = time.perf_counter()
+    sc, material, pp, num = warm_up_inputs(study, values)
+    for order in orders:
+        simulate(sc, material, num["t_end"], order=order, cfl=num["cfl"], pore_pressure=pp,
+                 gauges=study.outputs.gauges)
+    return time.perf_counter() - t0
+
+
+def warm_up_here(study: Study, values: dict, orders=(1,), say=None) -> float:
+    """:func:`warm_up` in the driver, before any worker starts, so that workers load the cache instead of each
+    compiling.  When numba's cache is cold (the warm-up is still running after :data:`COLD_AFTER` seconds) it
+    says so once, on one line of stderr: the message, then the seconds it took.  A warm-up that fails is not
+    fatal: the members then compile what they need, or fail as data with their reasons."""
+    say = say or (lambda text, end="\n": print(text, end=end, file=sys.stderr, flush=True))
+    lock = threading.Lock()
+    state = dict(done=False, told=False)
+
+    def tell():
+        with lock:
+            if not state["done"]:
+                state["told"] = True
+                say(COMPILING, end="")
+
+    t0 = time.perf_counter()
+    timer = threading.Timer(COLD_AFTER, tell)
+    timer.daemon = True
+    timer.start()
+    error = None
+    try:
+        warm_up(study, values, orders)
+    except Exception as exc:
+        error = f"{type(exc).__name__}: {exc}"
+    with lock:
+        state["done"] = True
+    timer.cancel()
+    took = time.perf_counter() - t0
+    if error is not None:
+        say(f"{' ' if state['told'] else ''}(the warm-up run failed: {error})")
+    elif state["told"]:
+        say(f" {took:.0f} s")
+    return took
+
+
+def _warm_up_worker(study: Study, values: dict, orders) -> None:
+    try:
+        warm_up(study, values, orders)
+    except Exception:           # the members report what is wrong, as data
+        pass
 
 
 def check_out(out: Path, fresh: bool) -> None:
@@ -145,7 +195,10 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
             todo.append(i)
 
     from distributed import Client, LocalCluster, as_completed
-    _warm_up()                       # compile once here; workers load the cache from disk
+    nominal = study.nominal_values()
+    orders = sorted({study.member_numerics(rows[i])["order"] for i in todo})
+    if todo:
+        warm_up_here(study, nominal, orders, say=None if progress else (lambda text, end="\n": None))
     cluster = None
     if scheduler:
         client = Client(scheduler, timeout="20s")
@@ -165,7 +218,8 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         nw = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
         if progress:
             print(f"dask dashboard: {client.dashboard_link}  ({nw} workers)", flush=True)
-        client.run(_warm_up)
+        if todo:
+            client.run(_warm_up_worker, study, nominal, orders)     # each worker loads the kernels numba cached
         client.run(_ignore_sigint)
         batches = [[(i, rows[i], int(hashes[i])) for i in todo[k:k + batch]] for k in range(0, len(todo), batch)]
         study_f = client.scatter(study, broadcast=True) if batches else None
