@@ -28,7 +28,7 @@ from .study import Study
 from .task import failed_member, run_member, solver_version
 
 COMPILING = "compiling solver kernels (first run only, cached afterwards) ..."
-COLD_AFTER = 1.0        # s: a warm-up still running after this long is compiling, not loading the cache
+COLD_AFTER = 2.0        # s: a warm-up still running after this long is compiling (loading the cache: ~0.4 s)
 
 
 @dataclass
@@ -76,13 +76,24 @@ def run_members(study: Study, batch: list, threads: int = 1) -> list:
 def warm_up(study: Study, values: dict, orders=(1,)) -> float:
     """Run the study's code paths once on a coarse copy of its scene (:func:`ensemble.inputs.warm_up_inputs`),
     in this process, so that numba compiles (or loads from its cache) the kernels the members use, once for each
-    order of the scheme in ``orders``.  Returns the seconds it took."""
+    order of the scheme in ``orders``.  Returns the seconds it took.
+
+    It runs on one numba thread, as the members do (:func:`run_members`): the compiled code does not depend on
+    the thread count, and on a grid this small the threads' synchronisation would cost more than the work
+    (seconds instead of a tenth of one on a busy 2-core machine)."""
+    import numba
+
     from solver import simulate
     t0 = time.perf_counter()
     sc, material, pp, num = warm_up_inputs(study, values)
-    for order in orders:
-        simulate(sc, material, num["t_end"], order=order, cfl=num["cfl"], pore_pressure=pp,
-                 gauges=study.outputs.gauges)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        for order in orders:
+            simulate(sc, material, num["t_end"], order=order, cfl=num["cfl"], pore_pressure=pp,
+                     gauges=study.outputs.gauges)
+    finally:
+        numba.set_num_threads(threads)
     return time.perf_counter() - t0
 
 
