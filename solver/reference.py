@@ -31,8 +31,9 @@ def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     with np.errstate(divide="ignore", invalid="ignore"):
         qL = np.where(h_star > hL, np.sqrt(0.5 * (h_star + hL) * h_star / hL ** 2), 1.0)
         qR = np.where(h_star > hR, np.sqrt(0.5 * (h_star + hR) * h_star / hR ** 2), 1.0)
-        SL = unL - cL * qL
-        SR = unR + cR * qR
+        # bounded by the Riemann invariants of the two states
+        SL = np.maximum(unL - cL * qL, np.minimum(unR - 2.0 * cR, unL - cL))
+        SR = np.minimum(unR + cR * qR, np.maximum(unL + 2.0 * cL, unR + cR))
         mL = hL * (SL - unL)
         mR = hR * (SR - unR)
         SM = (PR - PL + mL * unL - mR * unR) / (mL - mR)

@@ -17,7 +17,14 @@ across a face even where h does not.
 * two-rarefaction estimate :math:`c_* = \tfrac12(c_L+c_R) + \tfrac14(v_L - v_R)`,
   :math:`h_* = c_*^2 / \overline{\kappa g_z}`;
 * wave speeds :math:`S_L = v_L - c_L q_L`, :math:`S_R = v_R + c_R q_R`,
-  :math:`q_K = \sqrt{\tfrac12 (h_*+h_K) h_*/h_K^2}` if :math:`h_* > h_K` else 1;
+  :math:`q_K = \sqrt{\tfrac12 (h_*+h_K) h_*/h_K^2}` if :math:`h_* > h_K` else 1.  The rarefaction curve lies
+  below the shock curve, so :math:`h_*` is never below the exact star depth and these speeds are never slower
+  than the exact waves; but into a thin film they overshoot by orders of magnitude (two films of 4 and 1
+  micrometres colliding at 2.6 m/s: 47 m/s against the exact 1.7; a dam break onto a film of 0.1 micrometre:
+  1770 against 6.1 m/s), which set a needlessly small time step at every dry front.  So they are bounded by
+  the Riemann invariants of the two states, :math:`S_R \le \max(v_L + 2 c_L,\ v_R + c_R)` and
+  :math:`S_L \ge \min(v_R - 2 c_R,\ v_L - c_L)`: no wave outruns the front of either state into a dry bed
+  (the dry-front speeds below are the limit), so the time step follows the physical speeds of the flow;
 * the pressure form of the contact speed, which stays consistent when :math:`\kappa` differs across the face,
   :math:`S_M = \dfrac{P_R - P_L + h_L v_L (S_L - v_L) - h_R v_R (S_R - v_R)}{h_L (S_L - v_L) - h_R (S_R - v_R)}`;
 * dry neighbours (Denlinger & Iverson 2001, sec. 2.4): the front moves with the Riemann invariant
@@ -26,9 +33,9 @@ across a face even where h does not.
 
 Tangential velocity and :math:`\lambda` are upwinded by the sign of :math:`S_M` through the star states.
 
-Known limits: the two-rarefaction estimate can under-estimate a strong shock's speed (Toro 2009, sec. 10.5);
-positivity of the update is therefore checked by the driver, which retries a step with a smaller time step if a
-depth would go negative (none of the verification cases needs it).
+Known limits: where :math:`\kappa` differs across a face the speeds are estimates, not proven bounds, so
+positivity of the update is checked by the stepper, which retries a step with a smaller time step if a depth
+would go negative (none of the verification cases needs it).
 """
 
 import math
@@ -95,8 +102,8 @@ def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
         qR = 1.0
         if h_star > hR:
             qR = math.sqrt(0.5 * (h_star + hR) * h_star / (hR * hR))
-        SL = unL - cL * qL
-        SR = unR + cR * qR
+        SL = max(unL - cL * qL, min(unR - 2.0 * cR, unL - cL))
+        SR = min(unR + cR * qR, max(unL + 2.0 * cL, unR + cR))
         mL = hL * (SL - unL)
         mR = hR * (SR - unR)
         SM = (PR - PL + mL * unL - mR * unR) / (mL - mR)
@@ -162,8 +169,8 @@ def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, c
     h_star = c_star * c_star / (0.5 * (kgL + kgR))
     qL = math.sqrt(0.5 * (h_star + hL) * h_star) * ihL if h_star > hL else 1.0
     qR = math.sqrt(0.5 * (h_star + hR) * h_star) * ihR if h_star > hR else 1.0
-    SL = unL - cL * qL
-    SR = unR + cR * qR
+    SL = max(unL - cL * qL, min(unR - 2.0 * cR, unL - cL))
+    SR = min(unR + cR * qR, max(unL + 2.0 * cL, unR + cR))
     mL = hL * (SL - unL)
     mR = hR * (SR - unR)
     den = mL - mR

@@ -58,3 +58,23 @@ def rel_l1(h, exact_avg):
 def observed_orders(errors):
     e = np.asarray(errors)
     return np.log2(e[:-1] / e[1:])
+
+
+def star_depth(hL, uL, hR, uR, g=G):
+    """Exact depth between the two waves of a shallow-water Riemann problem with two wet sides (Toro 2001, ch. 5):
+    the root of f_L(h) + f_R(h) + u_R - u_L = 0, with the shock branch where h > h_K and the rarefaction branch
+    elsewhere."""
+    def f(h, hk):
+        if h > hk:
+            return (h - hk) * math.sqrt(0.5 * g * (h + hk) / (h * hk))
+        return 2.0 * (math.sqrt(g * h) - math.sqrt(g * hk))
+    return brentq(lambda h: f(h, hL) + f(h, hR) + uR - uL, 1e-300, 1e3 * max(hL, hR) + (uL - uR) ** 2 / g,
+                  xtol=1e-300, rtol=1e-14)
+
+
+def shock_speeds(hL, uL, hR, uR, g=G):
+    """Exact speeds of the left and right waves' fastest edges (shock speed, or rarefaction head)."""
+    hs = star_depth(hL, uL, hR, uR, g)
+    sL = uL - math.sqrt(g * hL) * (math.sqrt(0.5 * (hs + hL) * hs / hL ** 2) if hs > hL else 1.0)
+    sR = uR + math.sqrt(g * hR) * (math.sqrt(0.5 * (hs + hR) * hs / hR ** 2) if hs > hR else 1.0)
+    return sL, sR

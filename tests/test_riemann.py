@@ -4,12 +4,13 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
+from exact import G, shock_speeds
 from solver import Material
 from solver import reference as ref
-from solver.riemann import hllc
+from solver.riemann import hllc, hllc_select
 
 
 @pytest.mark.parametrize("phi_int, phi_bed, k_act, k_pass", [(40, 29, 0.7635, 4.0528), (42, 28, 0.6659, 4.5770)])
@@ -66,3 +67,41 @@ def test_dry_front_moves_with_riemann_invariant():
     *_, s = hllc(0.0, 0.0, 0.0, 0.0, k, h, -u, 0.0, 0.0, k, 1e-8)
     assert s == pytest.approx(u + 2 * c, rel=1e-14)
     assert hllc(0.0, 0.0, 0.0, 0.0, k, 0.0, 0.0, 0.0, 0.0, k, 1e-8) == (0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(1e-7, 1.0), st.floats(1e-7, 1.0), st.floats(-5.0, 5.0), st.floats(-10.0, 10.0))
+def test_wave_speeds_bound_the_exact_waves_by_the_physical_speeds(hL, hR, uR, jump):
+    """The fastest wave speed of a face between two wet states, thin films included, is never slower than the
+    exact solution's (the time step it sets is stable) and never faster than the fluid's own speeds allow:
+    ``max(|v_L| + 2 c_L, |v_R| + 2 c_R)``, the front of either state into a dry bed."""
+    uL = uR + jump
+    cL, cR = math.sqrt(G * hL), math.sqrt(G * hR)
+    assume(2.0 * (cL + cR) > uR - uL)       # no vacuum between the states
+    sL, sR = shock_speeds(hL, uL, hR, uR)
+    *_, s = hllc(hL, uL, 0.0, 0.0, G, hR, uR, 0.0, 0.0, G, 1e-9)
+    assert s >= max(abs(sL), abs(sR)) * (1.0 - 1e-9)
+    assert s <= max(abs(uL) + 2.0 * cL, abs(uR) + 2.0 * cR) * (1.0 + 1e-12)
+
+
+@pytest.mark.parametrize("hL, uL, hR, uR, fastest", [(4e-6, 2.6, 1e-6, 0.0, 2.62), (1.0, 0.0, 1e-7, 0.0, 6.27)])
+def test_thin_film_waves_move_at_the_fluid_speeds(hL, uL, hR, uR, fastest):
+    """Films colliding at 2.6 m/s (exact shocks at 1.7 m/s) and a dam break onto a film of 0.1 micrometre (exact
+    front 6.1 m/s): the two-rarefaction speeds alone were 47 and 1770 m/s."""
+    *_, s = hllc(hL, uL, 0.0, 0.0, G, hR, uR, 0.0, 0.0, G, 1e-9)
+    assert max(abs(x) for x in shock_speeds(hL, uL, hR, uR)) <= s <= fastest
+
+
+def test_select_form_equals_hllc_on_thin_films():
+    rng = np.random.default_rng(0)
+    for _ in range(500):
+        hL, hR = 10.0 ** rng.uniform(-8, 0, 2) * (rng.uniform(size=2) > 0.1)
+        uL, uR, vL, vR = rng.normal(0, 3, 4)
+        lL, lR = rng.uniform(0, 1, 2)
+        kL, kR = rng.uniform(0.5, 40, 2)
+        a = hllc(hL, uL, vL, lL, kL, hR, uR, vR, lR, kR, 1e-9)
+        def prim(h, k):
+            w = h if h > 1e-9 else 0.0
+            return math.sqrt(k * w), 0.5 * k * w * w, 1.0 / (h if h > 1e-9 else 1.0)
+        b = hllc_select(hL, uL, vL, lL, kL, *prim(hL, kL), hR, uR, vR, lR, kR, *prim(hR, kR), 1e-9)
+        np.testing.assert_allclose(b, a, rtol=1e-10, atol=1e-14 * max(1.0, abs(a[1])))

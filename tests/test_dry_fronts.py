@@ -1,0 +1,30 @@
+"""A dry bed costs no more steps than a nearly dry one: the time step follows the physical speeds of the flow.
+
+2-D radial dam break (h = 1 inside r < 0.3 on [-1, 1]^2, flat frictionless bed, lambda = 1 so the equations are
+plain shallow water, t = 0.15 s).  The fastest fluid moves at about 4 m/s.  Before the wave speeds were bounded
+by the Riemann invariants of the two states, faces between films just above the dry threshold reached 80-100 m/s
+and the dry bed took 11 times the steps of the bed wetted to 1 mm (959 against 87 at 100^2).
+"""
+
+import numpy as np
+
+from solver import Material, Scene, Terrain, simulate
+
+
+def _dam_break(n, outside):
+    t = Terrain.from_dem(np.zeros((n, n)), dx=2.0 / n, x0=-1.0 + 1.0 / n, y0=-1.0 + 1.0 / n)
+    X, Y = np.meshgrid(t.x, t.y)
+    h0 = np.where(X ** 2 + Y ** 2 < 0.09, 1.0, outside)
+    water = Material(phi_bed=0.0, phi_int=1.0, lambda0=1.0, earth_pressure="isotropic")
+    return simulate(Scene(t, h0), water, t_end=0.15, stop_at_rest=False), np.hypot(X, Y)
+
+
+def test_dry_bed_takes_no_more_steps_than_a_nearly_dry_one():
+    dry, r = _dam_break(100, 0.0)
+    damp, _ = _dam_break(100, 1e-3)
+    assert dry.time == damp.time == 0.15
+    assert dry.steps <= 1.2 * damp.steps
+    assert dry.cfl_retries <= 0.05 * dry.steps and dry.positivity_retries == 0
+    assert dry.mass_error < 1e-13 and dry.depth.min() >= 0.0
+    # the front never outran the Ritter speed 2 sqrt(g h0) (plus a cell for the first-order smearing)
+    assert r[dry.depth > 1e-6].max() <= 0.3 + 2.0 * np.sqrt(9.81) * 0.15 + 0.02
