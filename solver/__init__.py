@@ -12,6 +12,7 @@ numpy arrays in and out, numba kernels inside; no dask, zarr or xarray here.
 """
 
 from . import _vectorize  # noqa: F401  (before any kernel is compiled)
+from . import _jit_cache  # noqa: F401  (clears stale cache entries before any kernel is loaded)
 from ._provenance import source_digest
 from .material import Material
 from .pore_pressure import PorePressure

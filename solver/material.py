@@ -73,7 +73,7 @@ class Material:
     extends, passive where it compresses, 1 where the divergence vanishes or the cell is at rest), or one fixed
     value everywhere (``"active"``, ``"passive"``, ``"isotropic"`` = 1), used by verification runs.
     ``k_strain > 0`` makes a switching k follow its target over that much volumetric strain instead of at once
-    (see :func:`solver.sweep.cell_coefficients`).
+    (see :func:`solver.sources.mobilised_k`).
     """
 
     phi_bed: float = param(29.0, "degree", 0.0, 89.0, "basal friction angle")
