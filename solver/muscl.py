@@ -101,6 +101,40 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
             kg[j, i] = wave_coefficient(k, lam[j, i], aux[GZ, j, i])
 
 
+@njit(inline="always", **_JIT)
+def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, outL, jLL, iLL, outR, jRR, iRR,
+          length, dist, open_lo, open_hi, reuse_held, was_held):
+    """The flux through the face between cells (jL, iL) and (jR, iR), by :func:`solver.faces.face_flux` with MUSCL
+    face states; ``n`` is the index of the normal velocity in ``vel`` (0: x faces, 1: y faces), ``g`` that of the
+    gravity along the normal in ``aux``; ``inL``/``inR``: the cells are fluid; ``outL``/``outR``: their outer
+    neighbours (jLL, iLL) / (jRR, iRR) are fluid (else the cells stand in for them).
+    Returns ``(F_h, F_n, F_t, F_lambda, F_jump, |S| L/A, held)``."""
+    hL = unL = utL = lamL = kgL = gnL = fricL = 0.0
+    hR = unR = utR = lamR = kgR = gnR = fricR = 0.0
+    w = 0.0
+    if inL:
+        hL, unL, utL = q[H, jL, iL], vel[n, jL, iL], vel[1 - n, jL, iL]
+        lamL, kgL, gnL = lam[jL, iL], kg[jL, iL], aux[g, jL, iL]
+        fricL = (1.0 - lamL) * tanphi * aux[GZ, jL, iL]
+        w = aux[INVA, jL, iL]
+    if inR:
+        hR, unR, utR = q[H, jR, iR], vel[n, jR, iR], vel[1 - n, jR, iR]
+        lamR, kgR, gnR = lam[jR, iR], kg[jR, iR], aux[g, jR, iR]
+        fricR = (1.0 - lamR) * tanphi * aux[GZ, jR, iR]
+        w = max(w, aux[INVA, jR, iR])
+    w *= length
+    hLL, uLL, vLL, hRR, uRR, vRR = hL, unL, utL, hR, unR, utR
+    if outL:
+        hLL, uLL, vLL = q[H, jLL, iLL], vel[n, jLL, iLL], vel[1 - n, jLL, iLL]
+    if outR:
+        hRR, uRR, vRR = q[H, jRR, iRR], vel[n, jRR, iRR], vel[1 - n, jRR, iRR]
+    fh, fn, ft, fl, fj, s, hold = face_flux(
+        inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
+        inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
+        dist, open_lo, open_hi, True, reuse_held, was_held, h_dry)
+    return fh, fn, ft, fl, fj, s * w, hold
+
+
 @njit(parallel=True, **_JIT)
 def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, reuse_held, j0, j1, i0, i1,
              held, F, rowmax):
@@ -119,37 +153,17 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
                 for c in range(NFLUX):
                     F[j, c, f] = 0.0
                 continue
-            hL = unL = utL = lamL = kgL = gnL = fricL = 0.0
-            hR = unR = utR = lamR = kgR = gnR = fricR = 0.0
-            w = 0.0
-            if inL:
-                hL, unL, utL = q[H, j, iL], vel[0, j, iL], vel[1, j, iL]
-                lamL, kgL, gnL = lam[j, iL], kg[j, iL], aux[GX, j, iL]
-                fricL = (1.0 - lamL) * tanphi * aux[GZ, j, iL]
-                w = aux[INVA, j, iL]
-            if inR:
-                hR, unR, utR = q[H, j, iR], vel[0, j, iR], vel[1, j, iR]
-                lamR, kgR, gnR = lam[j, iR], kg[j, iR], aux[GX, j, iR]
-                fricR = (1.0 - lamR) * tanphi * aux[GZ, j, iR]
-                w = max(w, aux[INVA, j, iR])
-            w *= fx[LEN, j, f]
-            hLL, uLL, vLL, hRR, uRR, vRR = hL, unL, utL, hR, unR, utR
-            if iL >= 1 and wall[j, iL - 1] == 0:
-                hLL, uLL, vLL = q[H, j, iL - 1], vel[0, j, iL - 1], vel[1, j, iL - 1]
-            if iR + 1 < nx and wall[j, iR + 1] == 0:
-                hRR, uRR, vRR = q[H, j, iR + 1], vel[0, j, iR + 1], vel[1, j, iR + 1]
-            fh, fn, ft, fl, fj, s, hold = face_flux(
-                inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
-                inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
-                fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, True, reuse_held, held[j, f] != 0,
-                h_dry)
+            fh, fn, ft, fl, fj, sw, hold = _face(
+                q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, inL, j, iL, inR, j, iR,
+                iL >= 1 and wall[j, iL - 1] == 0, j, iL - 1, iR + 1 < nx and wall[j, iR + 1] == 0, j, iR + 1,
+                fx[LEN, j, f], fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, reuse_held, held[j, f] != 0)
             held[j, f] = hold
             F[j, FH, f] = fh
             F[j, FN, f] = fn
             F[j, FT, f] = ft
             F[j, FL, f] = fl
             F[j, FJ, f] = fj
-            smax = max(smax, s * w)
+            smax = max(smax, sw)
         rowmax[j] = smax
 
 
@@ -174,44 +188,18 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
                 for c in range(NFLUX):
                     G[f, c, i] = 0.0
                 continue
-            hL = unL = utL = lamL = kgL = gnL = fricL = 0.0
-            hR = unR = utR = lamR = kgR = gnR = fricR = 0.0
-            w = 0.0
-            if inL:
-                hL, utL, unL = q[H, jL, i], vel[0, jL, i], vel[1, jL, i]
-                lamL, kgL, gnL = lam[jL, i], kg[jL, i], aux[GY, jL, i]
-                fricL = (1.0 - lamL) * tanphi * aux[GZ, jL, i]
-                w = aux[INVA, jL, i]
-            if inR:
-                hR, utR, unR = q[H, jR, i], vel[0, jR, i], vel[1, jR, i]
-                lamR, kgR, gnR = lam[jR, i], kg[jR, i], aux[GY, jR, i]
-                fricR = (1.0 - lamR) * tanphi * aux[GZ, jR, i]
-                w = max(w, aux[INVA, jR, i])
-            w *= fy[LEN, f, i]
-            hLL, uLL, vLL, hRR, uRR, vRR = hL, unL, utL, hR, unR, utR
-            if jL >= 1 and wall[jL - 1, i] == 0:
-                hLL, vLL, uLL = q[H, jL - 1, i], vel[0, jL - 1, i], vel[1, jL - 1, i]
-            if jR + 1 < ny and wall[jR + 1, i] == 0:
-                hRR, vRR, uRR = q[H, jR + 1, i], vel[0, jR + 1, i], vel[1, jR + 1, i]
-            fh, fn, ft, fl, fj, s, hold = face_flux(
-                inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
-                inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
-                fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, True, reuse_held, held[f, i] != 0,
-                h_dry)
+            fh, fn, ft, fl, fj, sw, hold = _face(
+                q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, inL, jL, i, inR, jR, i,
+                jL >= 1 and wall[jL - 1, i] == 0, jL - 1, i, jR + 1 < ny and wall[jR + 1, i] == 0, jR + 1, i,
+                fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held, held[f, i] != 0)
             held[f, i] = hold
             G[f, FH, i] = fh
             G[f, FN, i] = fn
             G[f, FT, i] = ft
             G[f, FL, i] = fl
             G[f, FJ, i] = fj
-            smax = max(smax, s * w)
+            smax = max(smax, sw)
         rowmax[f] = smax
-
-
-@njit(inline="always", **_JIT)
-def _resist(m, dt_force):
-    """Impulse that reduces |m| by dt_force and never past zero."""
-    return 0.0 if abs(m) <= dt_force else (m - dt_force if m > 0.0 else m + dt_force)
 
 
 @njit(parallel=True, **_JIT)
