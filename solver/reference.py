@@ -53,7 +53,16 @@ def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
                     (fhL + SL * (hsL - hL)) * lamL])
     FsR = np.stack([fhR + SR * (hsR - hR), FRx[1] + SR * (hsR * SM - hR * unR), FRx[2] + SR * (hsR - hR) * utR,
                     (fhR + SR * (hsR - hR)) * lamR])
-    out = np.where(SL >= 0.0, FLx, np.where(SR <= 0.0, FRx, np.where(SM >= 0.0, FsL, FsR)))
+    # next to a dry side: the HLL flux of the fan, carrying the wet side's tangential velocity and lambda
+    with np.errstate(divide="ignore", invalid="ignore"):
+        fan = SR - SL
+        fh_d = (SR * fhL - SL * fhR + SL * SR * (hR - hL)) / fan
+        fn_d = (SR * FLx[1] - SL * FRx[1] + SL * SR * (fhR - fhL)) / fan
+    ut_w = np.where(dryR, utL, utR)
+    lam_w = np.where(dryR, lamL, lamR)
+    Fd = np.stack([fh_d, fn_d, fh_d * ut_w, fh_d * lam_w])
+    fan_state = np.where(dryR | dryL, Fd, np.where(SM >= 0.0, FsL, FsR))
+    out = np.where(SL >= 0.0, FLx, np.where(SR <= 0.0, FRx, fan_state))
     dry = ~wetL & ~wetR
     out = np.where(dry, 0.0, out)
     smax = np.where(dry, 0.0, np.maximum(np.abs(SL), np.abs(SR)))

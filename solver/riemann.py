@@ -28,8 +28,12 @@ across a face even where h does not.
 * the pressure form of the contact speed, which stays consistent when :math:`\kappa` differs across the face,
   :math:`S_M = \dfrac{P_R - P_L + h_L v_L (S_L - v_L) - h_R v_R (S_R - v_R)}{h_L (S_L - v_L) - h_R (S_R - v_R)}`;
 * dry neighbours (Denlinger & Iverson 2001, sec. 2.4): the front moves with the Riemann invariant
-  :math:`v + 2c` of the wet side, :math:`S_R = S_M = v_L + 2 c_L` (right dry) or
-  :math:`S_L = S_M = v_R - 2 c_R` (left dry).
+  :math:`v + 2c` of the wet side, :math:`S_R = v_L + 2 c_L` (right dry) or :math:`S_L = v_R - 2 c_R` (left dry),
+  and the fan between the front and the wet side's other wave gets the HLL flux of those two speeds, whose
+  momentum-to-mass ratio is the mean velocity of the fan (:math:`v_R - c_R/2` for a left dry side).  Placing the
+  HLLC contact on the front instead (:math:`S_M = S_L`) is not consistent with the integral of the fan where the
+  wet side moves away from the dry one: on a real DEM a film of 1.6 micrometres behind a layer of 7.7 cm moving
+  away at 1.4 m/s received momentum 120 times its mass flux and left the step at 826 m/s.
 
 Tangential velocity and :math:`\lambda` are upwinded by the sign of :math:`S_M` through the star states.
 
@@ -115,6 +119,13 @@ def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     if SR <= 0.0:
         fh = hR * unR
         return fh, fh * unR + PR, fh * utR, fh * lamR, smax
+    if not (wetL and wetR):
+        # the HLL flux of the fan SL < 0 < SR next to a dry side; what flows is the wet side's material
+        fh = (SR * hL * unL - SL * hR * unR + SL * SR * (hR - hL)) / (SR - SL)
+        fn = (SR * (hL * unL * unL + PL) - SL * (hR * unR * unR + PR) + SL * SR * (hR * unR - hL * unL)) / (SR - SL)
+        if wetL:
+            return fh, fn, fh * utL, fh * lamL, smax
+        return fh, fn, fh * utR, fh * lamR, smax
     if SM >= 0.0:
         fh = hL * unL
         hs = hL * (SL - unL) / (SL - SM)
@@ -194,10 +205,17 @@ def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, c
     fhx = fhL if starL else fhR
     fh_s = fhx + Sx * (hs - hx)
     fn_s = fhx * ux + (PL if starL else PR) + Sx * (hs * SM - hx * ux)
-    fh = fhL if left else (fhR if right else fh_s)
-    fn = fhL * unL + PL if left else (fhR * unR + PR if right else fn_s)
-    ft = fh * (utL if (left or (not right and starL)) else utR)
-    fl = fh * (lamL if (left or (not right and starL)) else lamR)
+    # next to a dry side, the HLL flux of the fan (see hllc); its material is the wet side's
+    dry = dryL or dryR
+    fan = SR - SL
+    ifan = 1.0 / (fan if fan != 0.0 else 1.0)
+    fh_d = (SR * fhL - SL * fhR + SL * SR * (hR - hL)) * ifan
+    fn_d = (SR * (fhL * unL + PL) - SL * (fhR * unR + PR) + SL * SR * (fhR - fhL)) * ifan
+    fh = fhL if left else (fhR if right else (fh_d if dry else fh_s))
+    fn = fhL * unL + PL if left else (fhR * unR + PR if right else (fn_d if dry else fn_s))
+    upL = left or (not right and (dryR if dry else starL))
+    ft = fh * (utL if upL else utR)
+    fl = fh * (lamL if upL else lamR)
     wet = wetL or wetR
     return (fh if wet else 0.0, fn if wet else 0.0, ft if wet else 0.0, fl if wet else 0.0,
             max(abs(SL), abs(SR)) if wet else 0.0)

@@ -28,3 +28,16 @@ def test_dry_bed_takes_no_more_steps_than_a_nearly_dry_one():
     assert dry.mass_error < 1e-13 and dry.depth.min() >= 0.0
     # the front never outran the Ritter speed 2 sqrt(g h0) (plus a cell for the first-order smearing)
     assert r[dry.depth > 1e-6].max() <= 0.3 + 2.0 * np.sqrt(9.81) * 0.15 + 0.02
+
+
+def test_the_rear_of_a_layer_leaving_a_dry_bed_moves_within_the_riemann_invariants():
+    """A frictionless layer moving away from dry ground at u0: every velocity of the exact solution lies between
+    u0 - 2 c0 (the rear front) and u0 + 2 c0 (the forward front).  With the HLLC contact placed on the rear front,
+    the films left behind reached 11 m/s for u0 = 1.44 m/s, c0 = 0.87 m/s."""
+    t = Terrain.plane(0.0, nx=200, ny=1, dx=0.05)
+    h0 = np.where((t.x > 3.0) & (t.x < 8.0), 0.077, 0.0)[None, :]
+    water = Material(phi_bed=0.0, phi_int=1.0, lambda0=1.0, earth_pressure="isotropic")
+    u0, c0 = 1.44, np.sqrt(9.81 * 0.077)
+    r = simulate(Scene(t, h0, velocity=(u0, 0.0), boundary="open"), water, t_end=1.0, stop_at_rest=False)
+    assert r.max_speed.max() <= u0 + 2.0 * c0
+    assert r.mass_error < 1e-13

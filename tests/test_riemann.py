@@ -105,3 +105,21 @@ def test_select_form_equals_hllc_on_thin_films():
             return math.sqrt(k * w), 0.5 * k * w * w, 1.0 / (h if h > 1e-9 else 1.0)
         b = hllc_select(hL, uL, vL, lL, kL, *prim(hL, kL), hR, uR, vR, lR, kR, *prim(hR, kR), 1e-9)
         np.testing.assert_allclose(b, a, rtol=1e-10, atol=1e-14 * max(1.0, abs(a[1])))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(1e-6, 5.0), vel, vel, lam, kg, st.booleans())
+def test_a_dry_neighbour_receives_material_moving_within_the_fan(h, u, v, l, k, left_dry):
+    """Next to a dry cell, the momentum the flux carries per unit of mass is a velocity inside the wave fan,
+    between the dry front ``u -/+ 2c`` and the wet side's other wave ``u +/- c``; tangential velocity and lambda
+    are the wet side's."""
+    c = math.sqrt(k * h)
+    if left_dry:
+        fh, fn, ft, fl, s = hllc(0.0, 0.0, 0.0, 0.0, k, h, u, v, l, k, 1e-8)
+        lo, hi = u - 2.0 * c, u + c
+    else:
+        fh, fn, ft, fl, s = hllc(h, u, v, l, k, 0.0, 0.0, 0.0, 0.0, k, 1e-8)
+        lo, hi = u - c, u + 2.0 * c
+    if fh != 0.0 and (lo < 0.0 < hi):
+        assert lo - 1e-9 <= fn / fh <= hi + 1e-9
+        assert ft == pytest.approx(fh * v, rel=1e-12) and fl == pytest.approx(fh * l, rel=1e-12)
