@@ -74,17 +74,52 @@ def _run(args) -> int:
 def _open(args) -> int:
     import xarray as xr
 
+    from .query import format_point, one_line, point, table
     from .stats import summary
-    from .store import failures
 
     _check_store(args.store)
+    for flag, path in (("--csv", args.csv), ("--parquet", args.parquet)):
+        if path is not None:
+            _check_writable(flag, path)
+    if args.parquet is not None:
+        try:
+            import pyarrow  # noqa: F401
+        except ImportError:
+            raise ValueError("--parquet needs pyarrow, which is not installed: pip install pyarrow (or "
+                             "pip install \"runout[parquet]\"), or write --csv instead") from None
     ds = xr.open_zarr(args.store)
+    if args.at is not None:
+        print(format_point(point(ds, *args.at)))
+    if args.csv is not None or args.parquet is not None:
+        t = table(ds)
+        for path, write in ((args.csv, t.to_csv), (args.parquet, t.to_parquet)):
+            if path is not None:
+                try:
+                    write(path)
+                except OSError as exc:
+                    raise ValueError(f"cannot write {path}: {exc.strerror or exc}") from None
+                print(f"{path}: {len(t)} members x {t.shape[1]} columns")
+    if args.at is not None or args.csv is not None or args.parquet is not None:
+        return 0
     print(summary(ds))
-    f = failures(args.store)
-    for i, reason in sorted(f.items())[:10]:
-        if int(ds.status.values[i]) == 2:
-            print(f"  failed member {i}: {reason[:200]}")
+    t = table(ds)
+    failed = t[t.status == "failed"]
+    shown = 20
+    for i, reason in failed.reason.iloc[:shown].items():
+        print(f"  failed member {i}: {one_line(reason)}")
+    if len(failed) > shown:
+        print(f"  ... and {len(failed) - shown} more failed members (runout open {args.store} --csv FILE lists "
+              f"every member with its reason)")
     return 0
+
+
+def _check_writable(flag: str, path: str) -> None:
+    from pathlib import Path
+    p = Path(path)
+    if not str(path).strip() or p.is_dir():
+        raise ValueError(f"{flag} must name a file to write, got {str(path)!r}")
+    if not p.parent.is_dir():
+        raise ValueError(f"{flag} {path}: the folder {str(p.parent)!r} does not exist")
 
 
 def _plot(args) -> int:
@@ -146,8 +181,14 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--fresh", action="store_true", help="replace an existing store (only a runout store is ever "
                    "deleted)")
     r.set_defaults(func=_run)
-    o = sub.add_parser("open", help="summarise a results store")
+    o = sub.add_parser("open", help="summarise a results store, list its failed members, write its members as a "
+                       "table, or query one cell of its maps")
     o.add_argument("store")
+    o.add_argument("--csv", metavar="FILE", default=None, help="write one row per member (ensemble.table) as CSV")
+    o.add_argument("--parquet", metavar="FILE", default=None, help="the same as Parquet (needs pyarrow)")
+    o.add_argument("--at", nargs=2, type=float, metavar=("X", "Y"), default=None,
+                   help="for the cell nearest (X, Y), each map's exceedance probability and 5/50/95 %% quantiles "
+                   "over the done members")
     o.set_defaults(func=_open)
     pl = sub.add_parser("plot", help="exceedance map, runout histogram and scatter, gauge envelopes")
     pl.add_argument("store")

@@ -78,6 +78,36 @@ def study_digest(study) -> str:
     return hashlib.sha256(json.dumps(d, sort_keys=True, default=str).encode()).hexdigest()[:16]
 
 
+def constant_parameters(study, scene) -> dict[str, float]:
+    """Every parameter of :data:`ensemble.schema.PARAMETERS` that the study does not vary, with the value all its
+    members share: fixed in [parameters], set in [material], [pore_pressure] or [numerics], or the built-in
+    scene's (or the solver's) own.  ``dx`` is the template scene's cell size; a value that is not a number (a
+    pore-pressure ratio left to follow rho_f / rho) is left out."""
+    from .schema import PARAMETERS
+    nominal = study.nominal_values()
+    names = set(varied(study))
+    mat = study.member_material(nominal)
+    pp = study.member_pore_pressure(nominal)
+    num = study.member_numerics(nominal)
+    out = {}
+    for name, p in PARAMETERS.items():
+        if name in names:
+            continue
+        if p.group == "material":
+            v = getattr(mat, name)
+        elif p.group == "pore_pressure":
+            v = getattr(pp, name) if pp is not None else None
+        elif p.group == "numerics":
+            v = num.get(name)
+            if name == "dx" and v is None:
+                v = float(scene.terrain.dx)
+        else:
+            v = nominal.get(name, p.default)
+        if isinstance(v, (int, float)) and not isinstance(v, bool):
+            out[name] = float(v)
+    return out
+
+
 def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
     """Write the template: coordinates, fill values and metadata; no member data."""
     n = table["_n"]
@@ -127,6 +157,7 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
         study_digest=study_digest(study), created=datetime.now(timezone.utc).isoformat(timespec="seconds"),
         design=study.design.kind, design_n=study.design.n, seed=study.design.seed,
         numerics=json.dumps(study.numerics.model_dump()), fixed_parameters=json.dumps(fixed(study)),
+        constant_parameters=json.dumps(constant_parameters(study, scene)),
         deposit_threshold_m=study.outputs.threshold or "1e-3 of the deepest release",
         scene=json.dumps(study.scene.model_dump()))
     enc = {v: {"chunks": (1,) + ds[v].shape[1:]} for v in ds.data_vars if ds[v].ndim > 1}
