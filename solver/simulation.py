@@ -131,8 +131,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
 
     maxima = Maxima(q, setup.h_dry, arrival_depth) if track_maxima else None
     snapshots = Snapshots(q, save_times)
-    gauges = Gauges(q, [terrain.cell_index(*p) for p in gauges])
-    recorders = [r for r in (maxima, gauges if gauges.cells else None) if r is not None]
+    gauge_rec = Gauges(q, [terrain.cell_index(*p) for p in gauges])
+    recorders = [r for r in (maxima, gauge_rec if gauge_rec.cells else None) if r is not None]
     rules = [AtRest(after=pore.rest_after), KineticEnergy(rest_ke_fraction, rest_duration)] if stop_at_rest else []
 
     t = 0.0
@@ -189,8 +189,9 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         positivity_retries=stepper.positivity_retries, cfl_retries=stepper.cfl_retries, mass_clipped=clipped,
         snapshot_times=np.asarray(snapshots.times),
         snapshots=np.asarray(snapshots.depths) if snapshots.depths else None,
-        gauge_times=np.asarray(gauges.times), gauge_depth=np.asarray(gauges.depths) if gauges.cells else None,
-        gauge_cells=gauges.cells, lam=state.lam.copy(), lam_at_rest=pore.lam_at_rest,
+        gauge_times=np.asarray(gauge_rec.times),
+        gauge_depth=np.asarray(gauge_rec.depths) if gauge_rec.cells else None, gauge_cells=gauge_rec.cells,
+        lam=state.lam.copy(), lam_at_rest=pore.lam_at_rest,
         settings=dict(order=order, cfl=cfl, h_dry=setup.h_dry, arrival_depth=arrival_depth,
                       rest_ke_fraction=rest_ke_fraction, rest_duration=rest_duration, t_end=t_end,
                       curvature=setup.curvature, transverse=setup.transverse, y_sweep=setup.do_y,
