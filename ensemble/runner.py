@@ -156,6 +156,43 @@ def _ignore_sigint() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def local_cluster(n_workers: int, processes: bool = True):
+    """The local cluster a run starts without ``--scheduler``: one single-threaded worker process per core and
+    the dask dashboard (bokeh) on a free port, the link the run prints."""
+    from distributed import LocalCluster
+    # the cluster's own log lines are silenced: member failures are recorded per member, a dead worker
+    # surfaces here as an error, and what is left is noise such as heartbeats racing the shutdown
+    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=processes, dashboard_address=":0",
+                        silence_logs=logging.CRITICAL)
+
+
+# the progress bar: members done of the total, then the rate in members per minute and the expected time left
+BAR_FORMAT = ("{l_bar}{bar}| {n_fmt}/{total_fmt} members [{elapsed} elapsed, {per_minute} members/min, "
+              "{remaining} left{postfix}]")
+
+
+def _per_minute(n: int, elapsed: float, rate: float | None) -> str:
+    """Members per minute: tqdm's smoothed rate (members per second) where it has one, else n / elapsed."""
+    r = 60.0 * rate if rate else (60.0 * n / elapsed if elapsed > 0 else float("nan"))
+    return "?" if not np.isfinite(r) else f"{r:.3g}"
+
+
+def progress_bar(total: int, **kw):
+    """A tqdm bar over ``total`` members that shows members per minute and the expected time left
+    (:data:`BAR_FORMAT`; off where stderr is not a terminal, unless ``disable=False``)."""
+    from tqdm import tqdm
+
+    class MemberBar(tqdm):
+        @property
+        def format_dict(self):
+            d = super().format_dict
+            d["per_minute"] = _per_minute(d["n"], d["elapsed"], d.get("rate"))
+            return d
+
+    kw.setdefault("disable", None)
+    return MemberBar(total=total, unit="member", smoothing=0.1, bar_format=BAR_FORMAT, **kw)
+
+
 def plan(study: Study, limit: int | None):
     table = members(study)
     n = table["_n"]
@@ -205,7 +242,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         else:
             todo.append(i)
 
-    from distributed import Client, LocalCluster, as_completed
+    from distributed import Client, as_completed
     nominal = study.nominal_values()
     orders = sorted({study.member_numerics(rows[i])["order"] for i in todo})
     if todo:
@@ -215,10 +252,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         client = Client(scheduler, timeout="20s")
     else:
         n_workers = workers or os.cpu_count() or 1
-        # the cluster's own log lines are silenced: member failures are recorded per member, a dead worker
-        # surfaces here as an error, and what is left is noise such as heartbeats racing the shutdown
-        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.CRITICAL)
+        cluster = local_cluster(n_workers)
         client = Client(cluster)
     writer = store.Writer(out)
     t_setup = time.perf_counter()
@@ -248,8 +282,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
             submit(b)
         bar = None
         if progress:
-            from tqdm import tqdm
-            bar = tqdm(total=len(todo), unit="member", disable=None, smoothing=0.1)
+            bar = progress_bar(len(todo))
         for fut in ac:
             try:
                 results = fut.result()
