@@ -40,7 +40,8 @@ RUNS = "runout_runs.jsonl"
 SCALAR_BLOCK = 256
 MARK = "runout_store"           # attribute that marks a runout results store
 FORMAT = 2                      # its value: the layout of this module (1: stores of runout 0.1, unmarked)
-PACKAGES = ("numpy", "numba", "llvmlite", "xarray", "zarr", "dask", "distributed", "scipy", "pydantic", "SALib")
+PACKAGES = ("numpy", "numba", "llvmlite", "xarray", "zarr", "dask", "distributed", "scipy", "pydantic", "SALib",
+            "pandas")
 
 
 def package_versions() -> dict[str, str]:
