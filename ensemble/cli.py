@@ -74,8 +74,7 @@ def _run(args) -> int:
 def _open(args) -> int:
     import xarray as xr
 
-    from .query import format_point, one_line, point, table
-    from .stats import summary
+    from .stats import format_point, one_line, point, summary, table
 
     _check_store(args.store)
     for flag, path in (("--csv", args.csv), ("--parquet", args.parquet)):

@@ -13,7 +13,7 @@ import xarray as xr
 import ensemble
 from ensemble import store
 from ensemble.cli import main
-from ensemble.query import one_line, point
+from ensemble.stats import one_line, point
 
 
 @pytest.fixture(scope="module")
