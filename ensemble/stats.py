@@ -1,6 +1,6 @@
 """Ensemble statistics over the successful members of a stored study (``xarray.open_zarr`` is all you need;
-these are the usual questions, answered with labelled results), and a store as a pandas table (one row per member) and point queries on
-its maps.
+these are the usual questions, answered with labelled results), and a store as a pandas table (one row per
+member) and point queries on its maps.
 
 :func:`table` answers the questions asked of the members themselves (which ran furthest, how runout depends on a
 parameter, which failed and why)::
