@@ -120,12 +120,13 @@ def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
         fh = hR * unR
         return fh, fh * unR + PR, fh * utR, fh * lamR, smax
     if not (wetL and wetR):
-        # the HLL flux of the fan SL < 0 < SR next to a dry side; what flows is the wet side's material
-        fh = (SR * hL * unL - SL * hR * unR + SL * SR * (hR - hL)) / (SR - SL)
-        fn = (SR * (hL * unL * unL + PL) - SL * (hR * unR * unR + PR) + SL * SR * (hR * unR - hL * unL)) / (SR - SL)
+        # the HLL flux of the fan SL < 0 < SR next to a dry side, what flows being the wet side's material: with
+        # the fan 3c wide it is (front speed) h / 3, carrying the fan's mean velocity v -/+ c/2
         if wetL:
-            return fh, fn, fh * utL, fh * lamL, smax
-        return fh, fn, fh * utR, fh * lamR, smax
+            fh = SR * hL * (1.0 / 3.0)
+            return fh, fh * (unL + 0.5 * cL), fh * utL, fh * lamL, smax
+        fh = SL * hR * (1.0 / 3.0)
+        return fh, fh * (unR - 0.5 * cR), fh * utR, fh * lamR, smax
     if SM >= 0.0:
         fh = hL * unL
         hs = hL * (SL - unL) / (SL - SM)
@@ -207,10 +208,8 @@ def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, c
     fn_s = fhx * ux + (PL if starL else PR) + Sx * (hs * SM - hx * ux)
     # next to a dry side, the HLL flux of the fan (see hllc); its material is the wet side's
     dry = dryL or dryR
-    fan = SR - SL
-    ifan = 1.0 / (fan if fan != 0.0 else 1.0)
-    fh_d = (SR * fhL - SL * fhR + SL * SR * (hR - hL)) * ifan
-    fn_d = (SR * (fhL * unL + PL) - SL * (fhR * unR + PR) + SL * SR * (fhR - fhL)) * ifan
+    fh_d = (SR * hL if dryR else SL * hR) * (1.0 / 3.0)
+    fn_d = fh_d * (unL + 0.5 * cL if dryR else unR - 0.5 * cR)
     fh = fhL if left else (fhR if right else (fh_d if dry else fh_s))
     fn = fhL * unL + PL if left else (fhR * unR + PR if right else (fn_d if dry else fn_s))
     upL = left or (not right and (dryR if dry else starL))
