@@ -286,7 +286,7 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
         G = face_fluxes(q, kg, lam, aux, fy, wall, tanphi, h_dry, open_y[0], open_y[1], axis=0)
         rate = rate + G[5].max()
     if dt is None:
-        dt = cfl / rate
+        dt = cfl / rate if rate > 0.0 else 0.0   # an all-dry grid: nothing moves
     c = dt * aux[INVA]
     dh, dmx, dmy, dl = _balance(F, G, kg, q[H], fx, fy, do_y)
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
@@ -320,7 +320,7 @@ def step_muscl(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int,
 
     kap1, kg1, F, G, rate = fluxes(q, kap_prev, dt_prev)
     if dt is None:
-        dt = cfl / rate
+        dt = cfl / rate if rate > 0.0 else 0.0   # an all-dry grid: nothing moves
     c = dt * aux[INVA]
     dh, dmx, dmy, dl = _balance(F, G, kg1, q[H], fx, fy, do_y)
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
