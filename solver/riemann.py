@@ -87,14 +87,13 @@ def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     PL = 0.5 * kgL * hL * hL
     PR = 0.5 * kgR * hR * hR
 
+    SM = 0.0        # the contact: only between two wet sides
     if not wetR:
         SL = unL - cL
         SR = unL + 2.0 * cL
-        SM = SR
     elif not wetL:
         SL = unR - 2.0 * cR
         SR = unR + cR
-        SM = SL
     else:
         c_star = 0.5 * (cL + cR) + 0.25 * (unL - unR)
         h_star = 0.0
@@ -191,7 +190,6 @@ def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, c
     dryL = wetR and not wetL
     SL = unL - cL if dryR else (unR - 2.0 * cR if dryL else SL)
     SR = unL + 2.0 * cL if dryR else (unR + cR if dryL else SR)
-    SM = SR if dryR else (SL if dryL else SM)
     fhL = hL * unL
     fhR = hR * unR
     left = SL >= 0.0
