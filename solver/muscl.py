@@ -135,6 +135,16 @@ def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, o
     return fh, fn, ft, fl, fj, s * w, hold
 
 
+@njit(inline="always", **_JIT)
+def _put(Y, k, fh, fn, ft, fl, fj):
+    """The flux components of face k into one row of faces ``Y[component, face]``."""
+    Y[FH, k] = fh
+    Y[FN, k] = fn
+    Y[FT, k] = ft
+    Y[FL, k] = fl
+    Y[FJ, k] = fj
+
+
 @njit(parallel=True, **_JIT)
 def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, reuse_held, j0, j1, i0, i1,
              held, F, rowmax):
@@ -158,11 +168,7 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
                 iL >= 1 and wall[j, iL - 1] == 0, j, iL - 1, iR + 1 < nx and wall[j, iR + 1] == 0, j, iR + 1,
                 fx[LEN, j, f], fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, reuse_held, held[j, f] != 0)
             held[j, f] = hold
-            F[j, FH, f] = fh
-            F[j, FN, f] = fn
-            F[j, FT, f] = ft
-            F[j, FL, f] = fl
-            F[j, FJ, f] = fj
+            _put(F[j], f, fh, fn, ft, fl, fj)
             smax = max(smax, sw)
         rowmax[j] = smax
 
@@ -193,11 +199,7 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
                 jL >= 1 and wall[jL - 1, i] == 0, jL - 1, i, jR + 1 < ny and wall[jR + 1, i] == 0, jR + 1, i,
                 fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held, held[f, i] != 0)
             held[f, i] = hold
-            G[f, FH, i] = fh
-            G[f, FN, i] = fn
-            G[f, FT, i] = ft
-            G[f, FL, i] = fl
-            G[f, FJ, i] = fj
+            _put(G[f], i, fh, fn, ft, fl, fj)
             smax = max(smax, sw)
         rowmax[f] = smax
 
