@@ -33,24 +33,39 @@ CFL_MAX = 1.0   # a first-order step whose own Courant number came out above thi
 MAX_HALVINGS = 40
 
 
-class FirstOrder:
+class _Stepper:
+    """What both steppers hold: the run's setup and state, the output :attr:`qn` of a trial step, its per-row
+    statistics, and the counts of redone steps."""
+
+    def __init__(self, setup: Setup, state: State, cfl: float = 0.8):
+        ny, nx = setup.shape
+        self.setup, self.state, self.cfl = setup, state, cfl
+        self.qn = state.q.copy()
+        self.stats = np.zeros((ny, NSTAT))
+        self.rate_y = np.zeros(ny + 1)
+        self.cfl_retries = 0            # steps redone because their Courant number came out above CFL_MAX
+        self.positivity_retries = 0     # steps retried at half dt because a depth went negative
+
+    def accept(self, box, dt: float) -> None:
+        """Make the trial step the state."""
+        j0, j1, i0, i1 = box
+        copy_box(self.qn, self.state.q, j0, j1, i0, i1, self.setup.fields)
+        self.state.dt_prev = dt
+
+
+class FirstOrder(_Stepper):
     """The paper's first-order Godunov step with sources, by the row sweep."""
 
     stages = 1
 
     def __init__(self, setup: Setup, state: State, cfl: float = 0.8):
+        super().__init__(setup, state, cfl)
         ny, nx = setup.shape
-        self.setup, self.state, self.cfl = setup, state, cfl
         self.static = pack_static(setup.aux, setup.fx, setup.fy, setup.wall)
-        self.qn = state.q.copy()
-        self.stats = np.zeros((ny, NSTAT))
-        self.rate_y = np.zeros(ny + 1)
         self.stats_t = np.zeros((n_strips(nx), ny, NSTAT))
         self.rate_y_t = np.zeros((n_strips(nx), ny + 1))
         self.kap_next = np.ones((ny, nx)) if setup.k_strain > 0.0 else np.ones((1, 1))
         self.rate_prev = None
-        self.cfl_retries = 0            # steps redone because their Courant number came out above CFL_MAX
-        self.positivity_retries = 0     # steps retried at half dt because a depth went negative
 
     def advance(self, box, dt: float):
         """One step of length dt from the state into :attr:`qn`; returns ``(outflow volume, positivity ok,
@@ -70,11 +85,11 @@ class FirstOrder:
         return self.advance(box, 0.0)[2]
 
     def accept(self, box, dt: float) -> None:
-        j0, j1, i0, i1 = box
-        copy_box(self.qn, self.state.q, j0, j1, i0, i1, self.setup.fields)
+        """Make the trial step the state, with the k it relaxed to when k follows a mobilisation strain."""
+        super().accept(box, dt)
         if self.setup.k_strain > 0.0:
+            j0, j1, i0, i1 = box
             self.state.kap[j0:j1, i0:i1] = self.kap_next[j0:j1, i0:i1]
-        self.state.dt_prev = dt
 
     def step(self, box, dt_limit: float):
         """Choose dt (at most ``dt_limit``), advance, redo or halve as needed, accept; returns (dt, outflow)."""
@@ -98,16 +113,15 @@ class FirstOrder:
         return dt, out
 
 
-class SecondOrder:
+class SecondOrder(_Stepper):
     """MUSCL-minmod face states with Heun's two-stage Runge-Kutta step; sources after the second stage."""
 
     stages = 2
 
     def __init__(self, setup: Setup, state: State, cfl: float = 0.8):
+        super().__init__(setup, state, cfl)
         ny, nx = setup.shape
-        self.setup, self.state, self.cfl = setup, state, cfl
         self.qs = state.q.copy()
-        self.qn = state.q.copy()
         self.vel = np.zeros((2, ny, nx))
         self.P = np.zeros((ny, NPRIM, nx))
         self.kg = np.zeros((ny, nx))
@@ -116,10 +130,6 @@ class SecondOrder:
         self.held_x = np.zeros((ny, nx + 1), np.uint8)
         self.held_y = np.zeros((ny + 1, nx), np.uint8)
         self.rate_x = np.zeros(ny)
-        self.rate_y = np.zeros(ny + 1)
-        self.stats = np.zeros((ny, NSTAT))
-        self.cfl_retries = 0
-        self.positivity_retries = 0
 
     def fluxes(self, q: np.ndarray, box, reuse_held: bool = False, relax_k: bool = True) -> float:
         """Coefficients and fluxes of the stage state ``q``; returns its rate.  ``reuse_held``: keep the faces
@@ -176,11 +186,6 @@ class SecondOrder:
         self.fluxes(self.qs, box, reuse_held=True)
         out += 0.5 * dt * self._edge_outflow(box)
         return out, self._update(q, self.qs, self.qn, 0.5, dt, box, True), rate
-
-    def accept(self, box, dt: float) -> None:
-        j0, j1, i0, i1 = box
-        copy_box(self.qn, self.state.q, j0, j1, i0, i1, self.setup.fields)
-        self.state.dt_prev = dt
 
     def step(self, box, dt_limit: float):
         """Fluxes of the state, dt = cfl / rate (at most ``dt_limit``), Heun's step, halvings if a depth would go
