@@ -265,6 +265,15 @@ def _clip(h, hl, h_tol):
     return np.where(clip, 0.0, h), np.where(clip, 0.0, hl)
 
 
+def _updated(q, wall, h, mx, my, hl, tracer):
+    """A copy of q with the new h, h u, h v (and h lambda with the tracer) outside the walls."""
+    qn = q.copy()
+    qn[H], qn[HU], qn[HV] = np.where(wall, q[H], h), np.where(wall, q[HU], mx), np.where(wall, q[HV], my)
+    if tracer:
+        qn[HL] = np.where(wall, q[HL], hl)
+    return qn
+
+
 def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc, h_dry, open_x, open_y,
          cfl=None, dt=None, curvature=True, transverse=True, tracer=False, kap_prev=None, strain_k=0.0,
          dt_prev=0.0, h_tol=0.0, details=False):
@@ -292,10 +301,7 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
     mx, my = _sources(h, q[HU] - c * dmx, q[HV] - c * dmy, dt, q, kap, lam, aux, fx, fy, wall, tanphi,
                       sin_phi_int, visc, h_dry, curvature, transverse, do_y)
-    qn = q.copy()
-    qn[H], qn[HU], qn[HV] = np.where(wall, q[H], h), np.where(wall, q[HU], mx), np.where(wall, q[HV], my)
-    if tracer:
-        qn[HL] = np.where(wall, q[HL], hl)
+    qn = _updated(q, wall, h, mx, my, hl, tracer)
     return (qn, dt, rate, kap) if details else (qn, dt)
 
 
@@ -325,18 +331,11 @@ def step_muscl(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int,
     dh, dmx, dmy, dl = _balance(F, G, kg1, q[H], fx, fy, do_y)
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
     wet = h > h_dry
-    qs = q.copy()
-    qs[H], qs[HU], qs[HV] = np.where(wall, q[H], h), np.where(wall | ~wet, 0.0, q[HU] - c * dmx), \
-        np.where(wall | ~wet, 0.0, q[HV] - c * dmy)
-    if tracer:
-        qs[HL] = np.where(wall, q[HL], hl)
+    qs = _updated(q, wall, h, np.where(wet, q[HU] - c * dmx, 0.0), np.where(wet, q[HV] - c * dmy, 0.0), hl, tracer)
     kap2, kg2, F2, G2, _ = fluxes(qs, kap1, 0.0, (F[6], G[6] if do_y else None))
     dh, dmx, dmy, dl = _balance(F2, G2, kg2, qs[H], fx, fy, do_y)
     h, hl = _clip(0.5 * q[H] + 0.5 * (qs[H] - c * dh), 0.5 * q[HL] + 0.5 * (qs[HL] - c * dl), h_tol)
     mx, my = _sources(h, 0.5 * q[HU] + 0.5 * (qs[HU] - c * dmx), 0.5 * q[HV] + 0.5 * (qs[HV] - c * dmy), dt, qs,
                       kap2, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature, transverse, do_y)
-    qn = q.copy()
-    qn[H], qn[HU], qn[HV] = np.where(wall, q[H], h), np.where(wall, q[HU], mx), np.where(wall, q[HV], my)
-    if tracer:
-        qn[HL] = np.where(wall, q[HL], hl)
+    qn = _updated(q, wall, h, mx, my, hl, tracer)
     return qn, dt, rate
