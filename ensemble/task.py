@@ -23,13 +23,16 @@ from .schema import PARAMETERS
 from .status import STATUS_DONE, STATUS_FAILED
 from .study import Study
 
-STOP_CODES = {"t_end": 0, "at_rest": 1, "kinetic_energy": 2, "no_mass": 3, "max_steps": 4}
+STOP_CODES = {"t_end": 0, "at_rest": 1, "kinetic_energy": 2, "no_mass": 3, "max_steps": 4, "deposited": 5}
 
 SCALARS = {
     "runout": ("m", "distal limit of the deposit along x", "f8"),
     "travel_angle": ("degree", "angle of the line from the release centroid to the distal deposit limit", "f8"),
     "stop_time": ("s", "time at which the run ended", "f8"),
     "stop_rule": ("1", "rule that ended the run", "i1"),
+    "deposition_time": ("s", "time the deposit took its final footprint (NaN: not formed by the end)", "f8"),
+    "rest_time": ("s", "time after which nothing thicker than a grain moved (NaN: still moving at the end)", "f8"),
+    "moving_fraction": ("1", "volume fraction still moving at the end of the run, films included", "f8"),
     "deposit_area": ("m2", "true bed area of cells thicker than the deposit threshold", "f8"),
     "volume": ("m3", "volume left on the grid", "f8"),
     "max_thickness": ("m", "maximum final thickness", "f8"),
@@ -60,7 +63,7 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         t = scene.terrain
         threshold = study.outputs.threshold or 1e-3 * float(scene.depth.max())
         r = simulate(scene, material, num["t_end"], order=num["order"], cfl=num["cfl"], pore_pressure=pp,
-                     gauges=study.outputs.gauges)
+                     gauges=study.outputs.gauges, deposit_threshold=threshold)
         vol0 = scene.depth * t.cell_area
         release_x = float((vol0.sum(axis=0) * t.x).sum() / vol0.sum())
         s = deposit_summary(r, t, threshold, origin_x=release_x)
@@ -73,6 +76,7 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         return failed_member(index, member_hash, reason, time.perf_counter() - t0)
     wall = time.perf_counter() - t0
     vals = dict(runout=s["runout"], travel_angle=s["travel_angle"], stop_time=r.time,
+                deposition_time=r.deposition_time, rest_time=r.rest_time, moving_fraction=r.moving_fraction,
                 stop_rule=STOP_CODES[r.stop_reason], deposit_area=s["area"], volume=s["volume"],
                 max_thickness=s["max_thickness"], centroid_x=s["centroid_x"], centroid_y=s["centroid_y"],
                 length=s["length"], width=s["width"], mass_error=r.mass_error, volume_outflow=r.mass_outflow,

@@ -1,15 +1,34 @@
 """The flux through one face, pointwise: the static hold, HLLC between two fluid cells, walls and open edges.
 
-Both the first-order row sweep (for the faces its vector pass leaves: walls, edges, faces between cells at rest)
-and the second-order MUSCL passes (for every face) call :func:`face_flux`, so a face is treated the same way by
-every scheme.
+Both the first-order row sweep (for the faces its vector pass leaves: walls, edges, faces that touch a cell at
+rest) and the second-order MUSCL passes (for every face) call :func:`face_flux`, so a face is treated the same way
+by every scheme.
+
+The static hold (``physics.md`` sec. 6, extended here to every face that touches resting material)
+    HLLC knows the pressure jump across a face but not the gravity along the bed or the Coulomb resistance, which
+    the source step applies afterwards; between a deep resting cell and a thin or moving one it therefore sends
+    mass out of the resting cell (a dam break), even where friction holds that cell in place, and a deposit on a
+    slope creeps uphill at its margins.  So a face is *held* where resting material would be driven across it by
+    no more than the Coulomb resistance can take (:func:`solver.riemann.face_is_held`, the balance of the column
+    between the two cell centres):
+
+    * both cells at rest (``HELD_BOTH``): no flux; each side feels its own pressure (the face is a wall for both);
+    * one cell at rest and wet, the other moving, and HLLC would carry mass *out of* the resting cell
+      (``HELD_LEFT`` / ``HELD_RIGHT``, the resting side): the face is a wall for the moving side (the mirror
+      state, so that a film running into a deposit is stopped against it and accretes) and the resting side feels
+      its own pressure.  Mass flowing *into* resting material is never held back.
+
+    This is the discrete analogue of the hydrostatic reconstruction of Audusse et al. (2004) with a Coulomb
+    threshold (Mangeney-Castelnau et al. 2003; D-Claw decides the same inside its Riemann solver, George &
+    Iverson 2014): a state at rest that friction can hold is a fixed point of the scheme, bit for bit.
 """
 
 import math
 
 from numba import njit
 
-from .riemann import face_is_held, hllc
+from .riemann import face_balance, face_is_held, hllc
+from .state import HELD_BOTH, HELD_LEFT, HELD_RIGHT, NOT_HELD
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -21,29 +40,56 @@ def minmod(a, b):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
+def held_flux(kind, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
+    """Flux of a held face (``kind`` one of the ``HELD_*``): no mass crosses, and both sides feel the same normal
+    stress, so that resting material leans on its neighbours (a pile on a slope steeper than phi_bed is held by
+    the pressure gradient, not by the bed alone):
+
+    * between two resting cells the mean of their pressures ``P = kappa g_z h^2 / 2``, whose difference across
+      a cell is the centred gradient ``(P_{i+1} - P_{i-1}) / 2``;
+    * with one side moving, the stress that side exerts on a wall (its mirror-state flux, pressure and impact),
+      which is all the resting side can lean on: against a thin film, next to nothing.
+
+    Returns ``(F_h, F_n, F_t, F_lambda, s_max)``."""
+    s = math.sqrt(max(kgL * hL, kgR * hR))
+    if kind == HELD_RIGHT:          # left side moving: it meets a wall
+        _, fw, _, _, sw = hllc(hL, unL, utL, lamL, kgL, hL, -unL, utL, lamL, kgL, h_dry)
+        return 0.0, fw, 0.0, 0.0, max(s, sw)
+    if kind == HELD_LEFT:           # right side moving
+        _, fw, _, _, sw = hllc(hR, -unR, utR, lamR, kgR, hR, unR, utR, lamR, kgR, h_dry)
+        return 0.0, fw, 0.0, 0.0, max(s, sw)
+    return 0.0, 0.25 * (kgL * hL * hL + kgR * hR * hR), 0.0, 0.0, s
+
+
+@njit(inline="always", cache=True, error_model="numpy")
 def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
               inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
               dist, open_lo, open_hi, second, reuse_held, was_held, h_dry):
     """Flux through one face in the face's normal (n) / tangential (t) frame.
 
     Each side is a fluid cell (``inL``, ``inR``) or a wall / the domain edge.  Between two fluid cells: the static
-    Coulomb hold (decided from the state at the start of the step unless ``reuse_held``), else HLLC on the cell
-    states (first order) or on minmod-limited MUSCL face states (``second``; ``hLL``.. and ``hRR``.. are the
+    hold (decided from the state at the start of the step, or ``was_held`` if ``reuse_held``), else HLLC on the
+    cell states (first order) or on minmod-limited MUSCL face states (``second``; ``hLL``.. and ``hRR``.. are the
     outer neighbours, equal to the cells themselves next to a wall or edge).  Next to a wall: the mirror state;
     at an open edge where the flow leaves: a copy of the cell (outflow only, nothing ever comes in).
     ``fric`` holds ``(1 - lambda) tan(phi_bed) g_z`` and ``gn`` the gravity along the face normal.
-    Returns ``(F_h, F_n, F_t, F_lambda, F_jump, s_max, held)``.
+    Returns ``(F_h, F_n, F_t, F_lambda, closed, s_max, held)``: ``closed`` is 1 where the face carries no mass
+    (a wall or a held face; see :func:`solver.sources.no_penetration`) and ``held``
+    one of ``NOT_HELD``, ``HELD_*``.
     """
     if inL and inR:
+        restL = unL == 0.0 and utL == 0.0
+        restR = unR == 0.0 and utR == 0.0
         if reuse_held:
             hold = was_held
+        elif restL and restR:
+            hold = HELD_BOTH if ((hL > 0.0 or hR > 0.0)
+                                 and face_is_held(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)) else NOT_HELD
         else:
-            hold = (unL == 0.0 and utL == 0.0 and unR == 0.0 and utR == 0.0 and (hL > 0.0 or hR > 0.0)
-                    and face_is_held(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist))
-        if hold:
-            PL = 0.5 * kgL * hL * hL
-            PR = 0.5 * kgR * hR * hR
-            return 0.0, PL, 0.0, 0.0, PR - PL, math.sqrt(max(kgL * hL, kgR * hR)), True
+            hold = NOT_HELD
+        if hold != NOT_HELD:
+            fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
+            return fh, fn, ft, fl, 0.0 if hold == HELD_BOTH else 1.0, s, hold
         if second:
             dh = hR - hL
             du = unR - unL
@@ -52,13 +98,24 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
                                      utL + 0.5 * minmod(utL - vLL, dv), lamL, kgL,
                                      hR - 0.5 * minmod(dh, hRR - hR), unR - 0.5 * minmod(du, uRR - unR),
                                      utR - 0.5 * minmod(dv, vRR - utR), lamR, kgR, h_dry)
-            return fh, fn, ft, fl, 0.0, s, False
-        fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
-        return fh, fn, ft, fl, 0.0, s, False
+        else:
+            fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
+        if not reuse_held and restL != restR:
+            # one side at rest: hold it if the flux would drain it by less force than friction can resist
+            drive, resist = face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
+            if restR and hR > h_dry and fh < 0.0 and -drive <= resist:
+                hold = HELD_RIGHT
+            elif restL and hL > h_dry and fh > 0.0 and drive <= resist:
+                hold = HELD_LEFT
+            if hold != NOT_HELD:
+                fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
+                return fh, fn, ft, fl, 1.0, s, hold
+        return fh, fn, ft, fl, 0.0, s, NOT_HELD
+    # an open edge is never closed: what moves towards it leaves
     if inL:
         ug = unL if open_hi and unL > 0.0 else -unL
         fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hL, ug, utL, lamL, kgL, h_dry)
-        return fh, fn, ft, fl, 0.0, s, False
+        return fh, fn, ft, fl, 0.0 if open_hi else 1.0, s, NOT_HELD
     ug = unR if open_lo and unR < 0.0 else -unR
     fh, fn, ft, fl, s = hllc(hR, ug, utR, lamR, kgR, hR, unR, utR, lamR, kgR, h_dry)
-    return fh, fn, ft, fl, 0.0, s, False
+    return fh, fn, ft, fl, 0.0 if open_lo else 1.0, s, NOT_HELD

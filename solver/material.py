@@ -72,8 +72,13 @@ class Material:
     ``earth_pressure`` chooses the lateral stress coefficient k: ``"switching"`` (the model: active where the flow
     extends, passive where it compresses, 1 where the divergence vanishes or the cell is at rest), or one fixed
     value everywhere (``"active"``, ``"passive"``, ``"isotropic"`` = 1), used by verification runs.
-    ``k_strain > 0`` makes a switching k follow its target over that much volumetric strain instead of at once
-    (see :func:`solver.sources.mobilised_k`).
+    A switching k follows its target over the mobilisation strain ``k_strain`` (:func:`solver.sources.mobilised_k`)
+    and keeps its value where the material comes to rest: lateral stress is mobilised by deformation, and a deposit
+    that stops deforming keeps the stress it has (Terzaghi 1943).  The default 0.04 is the order of the strain that
+    mobilises passive resistance in loose sand (wall movement / height about 0.01 dense to 0.04 loose, active
+    0.001-0.004; Clough & Duncan 1991); the smaller active strain is not modelled separately.  ``k_strain = 0`` is
+    the paper's instantaneous switch, under which k jumps by a factor k_pass / k_act (5 for sand) with every sign
+    change of div v, and a deposit held on a slope by its passive pressure creeps (``docs/deposition.md``).
     """
 
     phi_bed: float = param(29.0, "degree", 0.0, 89.0, "basal friction angle")
@@ -84,8 +89,11 @@ class Material:
     viscosity: float = param(0.0, "Pa s", 0.0, 1e6, "pore-fluid viscosity mu (0 switches the viscous term off)")
     fluid_fraction: float = param(0.0, "1", 0.0, 1.0, "pore-fluid volume fraction v_f", hi_open=True)
     earth_pressure: str = "switching"
-    k_strain: float = param(0.0, "1", 0.0, 1e6, "mobilisation strain of the lateral stress coefficient (0: the "
-                            "paper's instantaneous switch of k by the sign of div v)")
+    k_strain: float = param(0.04, "1", 0.0, 1e6, "mobilisation strain of the lateral stress coefficient: k "
+                            "relaxes towards its active or passive value over this much strain and keeps its value "
+                            "at rest (0: the paper's instantaneous switch by the sign of div v)")
+    grain_diameter: float = param(0.0, "m", 0.0, 10.0, "representative grain diameter: films thinner than it "
+                                  "neither count as moving nor hold a run open (0: every wet cell counts)")
 
     def __post_init__(self):
         check_parameters(self)

@@ -30,10 +30,10 @@ from numba import njit, prange
 from .faces import face_flux
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
-                      pore_fluid_viscous, stopping_impulse, transverse_shear, wave_coefficient)
-from .state import (CXX, CYY, DIST, FH, FJ, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, MODE_ACTIVE,
+                      no_penetration, pore_fluid_drag, stopping_impulse, transverse_shear, wave_coefficient)
+from .state import (CXX, CYY, DIST, FC, FH, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, MODE_ACTIVE,
                     MODE_PASSIVE, MODE_SWITCHING, NFLUX, PBAND, PSTRESS, PU, PV, ST_CHANGED, ST_CLIPPED, ST_HMIN,
-                    ST_IHI, ST_ILO, ST_KE, ST_MOVING)
+                    ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL)
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -79,7 +79,7 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
                 k = k_act
             elif mode == MODE_PASSIVE:
                 k = k_pass
-            elif mode == MODE_SWITCHING and h > h_dry and (u != 0.0 or v != 0.0):
+            elif mode == MODE_SWITCHING and h > h_dry and (u != 0.0 or v != 0.0 or strain_k > 0.0):
                 ue = u
                 uw = u
                 vn = v
@@ -108,7 +108,7 @@ def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, o
     face states; ``n`` is the index of the normal velocity in ``vel`` (0: x faces, 1: y faces), ``g`` that of the
     gravity along the normal in ``aux``; ``inL``/``inR``: the cells are fluid; ``outL``/``outR``: their outer
     neighbours (jLL, iLL) / (jRR, iRR) are fluid (else the cells stand in for them).
-    Returns ``(F_h, F_n, F_t, F_lambda, F_jump, |S| L/A, held)``."""
+    Returns ``(F_h, F_n, F_t, F_lambda, closed, |S| L/A, held)``."""
     hL = unL = utL = lamL = kgL = gnL = fricL = 0.0
     hR = unR = utR = lamR = kgR = gnR = fricR = 0.0
     w = 0.0
@@ -128,21 +128,21 @@ def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, o
         hLL, uLL, vLL = q[H, jLL, iLL], vel[n, jLL, iLL], vel[1 - n, jLL, iLL]
     if outR:
         hRR, uRR, vRR = q[H, jRR, iRR], vel[n, jRR, iRR], vel[1 - n, jRR, iRR]
-    fh, fn, ft, fl, fj, s, hold = face_flux(
+    fh, fn, ft, fl, fc, s, hold = face_flux(
         inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
         inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
         dist, open_lo, open_hi, True, reuse_held, was_held, h_dry)
-    return fh, fn, ft, fl, fj, s * w, hold
+    return fh, fn, ft, fl, fc, s * w, hold
 
 
 @njit(inline="always", **_JIT)
-def _put(Y, k, fh, fn, ft, fl, fj):
+def _put(Y, k, fh, fn, ft, fl, fc):
     """The flux components of face k into one row of faces ``Y[component, face]``."""
     Y[FH, k] = fh
     Y[FN, k] = fn
     Y[FT, k] = ft
     Y[FL, k] = fl
-    Y[FJ, k] = fj
+    Y[FC, k] = fc
 
 
 @njit(parallel=True, **_JIT)
@@ -163,12 +163,12 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
                 for c in range(NFLUX):
                     F[j, c, f] = 0.0
                 continue
-            fh, fn, ft, fl, fj, sw, hold = _face(
+            fh, fn, ft, fl, fc, sw, hold = _face(
                 q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, inL, j, iL, inR, j, iR,
                 iL >= 1 and wall[j, iL - 1] == 0, j, iL - 1, iR + 1 < nx and wall[j, iR + 1] == 0, j, iR + 1,
-                fx[LEN, j, f], fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, reuse_held, held[j, f] != 0)
+                fx[LEN, j, f], fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, reuse_held, np.int64(held[j, f]))
             held[j, f] = hold
-            _put(F[j], f, fh, fn, ft, fl, fj)
+            _put(F[j], f, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
         rowmax[j] = smax
 
@@ -194,19 +194,19 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
                 for c in range(NFLUX):
                     G[f, c, i] = 0.0
                 continue
-            fh, fn, ft, fl, fj, sw, hold = _face(
+            fh, fn, ft, fl, fc, sw, hold = _face(
                 q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, inL, jL, i, inR, jR, i,
                 jL >= 1 and wall[jL - 1, i] == 0, jL - 1, i, jR + 1 < ny and wall[jR + 1, i] == 0, jR + 1, i,
-                fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held, held[f, i] != 0)
+                fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held, np.int64(held[f, i]))
             held[f, i] = hold
-            _put(G[f], i, fh, fn, ft, fl, fj)
+            _put(G[f], i, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
         rowmax[f] = smax
 
 
 @njit(parallel=True, **_JIT)
 def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, h_dry, h_tol,
-           sources, do_y, curvature, transverse, tracer, j0, j1, i0, i1, stats):
+           h_film, sources, do_y, curvature, transverse, tracer, j0, j1, i0, i1, stats):
     r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
 
     ``a = 0, qs = q0`` without sources is Heun's first stage; ``a = 1/2, qs = q0 + dt L(q0)`` with sources
@@ -223,6 +223,7 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
         moving = 0.0
         changed = 0.0
         ke = 0.0
+        moving_vol = 0.0
         ilo = nx
         ihi = -1
         clipped = 0.0
@@ -236,7 +237,7 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
             hs = qs[H, j, i]
             Ps = 0.5 * kg[j, i] * hs * hs
             dh = flux_difference(Le, F[j, FH, i + 1], Lw, F[j, FH, i])
-            dmx = normal_momentum_difference(Le, F[j, FN, i + 1], Lw, F[j, FN, i], F[j, FJ, i], Ps)
+            dmx = normal_momentum_difference(Le, F[j, FN, i + 1], Lw, F[j, FN, i], Ps)
             dmy = flux_difference(Le, F[j, FT, i + 1], Lw, F[j, FT, i])
             dl = 0.0
             if tracer:
@@ -245,7 +246,7 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
                 Ls = fy[LEN, j, i]
                 Ln = fy[LEN, j + 1, i]
                 dh += flux_difference(Ln, G[j + 1, FH, i], Ls, G[j, FH, i])
-                dmy += normal_momentum_difference(Ln, G[j + 1, FN, i], Ls, G[j, FN, i], G[j, FJ, i], Ps)
+                dmy += normal_momentum_difference(Ln, G[j + 1, FN, i], Ls, G[j, FN, i], Ps)
                 dmx += flux_difference(Ln, G[j + 1, FT, i], Ls, G[j, FT, i])
                 if tracer:
                     dl += flux_difference(Ln, G[j + 1, FL, i], Ls, G[j, FL, i])
@@ -305,18 +306,21 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
                 if curvature:
                     load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], mx / h, my / h)
                 res = basal_coulomb(lm, load, h, tanphi)
-                if visc > 0.0:
-                    res += pore_fluid_viscous(visc, m, h)
-                mx, my = stopping_impulse(mx, my, m, dt, res)
+                mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, h) if visc > 0.0 else 0.0)
+                mx, my = no_penetration(mx, my, F[j, FC, i], F[j, FC, i + 1], G[j, FC, i] if do_y else 0.0,
+                                        G[j + 1, FC, i] if do_y else 0.0)
             qn[H, j, i] = h
             qn[HU, j, i] = mx
             qn[HV, j, i] = my
             if tracer:
                 qn[HL, j, i] = hl
+            thick = h > h_film
             if mx != 0.0 or my != 0.0:
-                moving = 1.0
-                ke += 0.5 * (mx * mx + my * my) / h / inva
-            if h != q0[H, j, i]:
+                moving_vol += h / inva
+                if thick:
+                    moving = 1.0
+                    ke += 0.5 * (mx * mx + my * my) / h / inva
+            if h != q0[H, j, i] and (thick or q0[H, j, i] > h_film):
                 changed = 1.0
             if h > 0.0:
                 ilo = min(ilo, i)
@@ -325,6 +329,7 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
         stats[j, ST_MOVING] = moving
         stats[j, ST_CHANGED] = changed
         stats[j, ST_KE] = ke
+        stats[j, ST_MOVING_VOL] = moving_vol
         stats[j, ST_ILO] = ilo
         stats[j, ST_IHI] = ihi
         stats[j, ST_CLIPPED] = clipped

@@ -25,8 +25,9 @@ class Setup:
     ``aux``, ``fx``, ``fy`` are the terrain's per-cell fields and face geometry (see :mod:`solver.state`);
     ``wall`` the wall mask (uint8); ``open_x``/``open_y`` whether the lower / upper edge of each direction is
     open; ``tanphi = tan(phi_bed)``, ``sin_phi_int``, ``visc = 2 v_f mu / rho``; ``h_dry`` the depth below which
-    a cell has no velocity and ``h_tol`` the round-off below zero that is clipped; ``margin`` the cells the active
-    box grows by (the stencil's reach).
+    a cell has no velocity and ``h_tol`` the round-off below zero that is clipped; ``h_film`` the depth (the grain
+    diameter) below which a moving or changing cell is not counted in the step's statistics; ``margin`` the cells
+    the active box grows by (the stencil's reach).
     """
 
     aux: np.ndarray
@@ -43,6 +44,7 @@ class Setup:
     visc: float
     h_dry: float
     h_tol: float
+    h_film: float
     k_strain: float
     do_y: bool
     curvature: bool
@@ -96,6 +98,7 @@ def make_setup(scene: Scene, material: Material, order: int = 1, h_dry: float | 
         k_act=k_act, k_pass=k_pass, mode=EARTH_PRESSURE_MODES[material.earth_pressure],
         tanphi=math.tan(math.radians(material.phi_bed)), sin_phi_int=math.sin(math.radians(material.phi_int)),
         visc=material.viscous_coefficient, h_dry=float(h_dry), h_tol=1e-12 * max(hmax, 1e-300),
+        h_film=material.grain_diameter,
         k_strain=material.k_strain, do_y=ny > 1, curvature=t.curved, transverse=ny > 1, tracer=bool(tracer),
         order=order, margin=2 + (order == 2))
 

@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .state import CXX, CYY, DIST, DIV_TOL, GX, GY, GZ, H, HL, HU, HV, INVA, LEN
+from .state import (CXX, CYY, DIST, DIV_TOL, GX, GY, GZ, H, HELD_BOTH, HELD_LEFT, HELD_RIGHT, HL, HU, HV, INVA, LEN,
+                    NOT_HELD)
 
 def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     """Vectorised twin of :func:`solver.riemann.hllc`; returns (F_h, F_n, F_t, F_lambda, s_max) arrays."""
@@ -109,7 +110,7 @@ def coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, fx=None, fy=None
         if strain_k > 0.0:
             rate = np.abs(du / (fx[DIST][:, :-1] + fx[DIST][:, 1:]) + dv / (fy[DIST][:-1] + fy[DIST][1:]))
             k = k + (kap_prev - k) * np.exp(-rate * dt_prev / strain_k)
-        k = np.where(moving, k, 1.0)
+        k = np.where(moving | (wet & (strain_k > 0.0)), k, 1.0)
     return k, ((1.0 - lam) * k + lam) * aux[GZ]
 
 
@@ -123,12 +124,12 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
     ``muscl``: HLLC between two fluid cells takes minmod-limited face states of h, v_n and v_t (the outer
     neighbour replaced by the cell itself next to a wall or edge); ``held``: the faces held by static friction,
     given (a second Runge-Kutta stage) instead of decided from this state.
-    Returns (F_h, F_n, F_t, F_lambda, F_jump, s w, held).
+    Returns (F_h, F_n, F_t, F_lambda, closed, s w, held).
     """
     h = q[H]
     u, v = _velocities(q, h_dry)
     un, ut, gn = (u, v, aux[GX]) if axis == 1 else (v, u, aux[GY])
-    rest = (q[HU] == 0.0) & (q[HV] == 0.0)
+    rest = (u == 0.0) & (v == 0.0)
     fric = (1.0 - lam) * tanphi * aux[GZ]
     if muscl:
         # outer neighbours of each cell along the axis: the cell itself where that neighbour is a wall or outside
@@ -188,17 +189,34 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
         drive = 0.5 * (L["kg"] * L["h"] ** 2 - R["kg"] * R["h"] ** 2) + \
             0.5 * (L["gn"] * L["h"] + R["gn"] * R["h"]) * dist
         resist = 0.5 * (L["fric"] * L["h"] + R["fric"] * R["h"]) * dist
-        held = both & L["rest"] & R["rest"] & ((L["h"] > 0.0) | (R["h"] > 0.0)) & (np.abs(drive) <= resist)
+        held_both = both & L["rest"] & R["rest"] & ((L["h"] > 0.0) | (R["h"] > 0.0)) & (np.abs(drive) <= resist)
+        one = both & (L["rest"] != R["rest"])
+        held_left = one & L["rest"] & (L["h"] > h_dry) & (fh > 0.0) & (drive <= resist)
+        held_right = one & R["rest"] & (R["h"] > h_dry) & (fh < 0.0) & (-drive <= resist)
+        held = np.where(held_both, HELD_BOTH, np.where(held_left, HELD_LEFT,
+                                                       np.where(held_right, HELD_RIGHT, NOT_HELD)))
     PL, PR = 0.5 * L["kg"] * L["h"] ** 2, 0.5 * R["kg"] * R["h"] ** 2
-    fh = np.where(held, 0.0, fh)
-    fn = np.where(held, PL, fn)
-    ft = np.where(held, 0.0, ft)
-    fl = np.where(held, 0.0, fl)
-    fj = np.where(held, PR - PL, 0.0)
-    s = np.where(held, np.maximum(np.sqrt(L["kg"] * L["h"]), np.sqrt(R["kg"] * R["h"])), s)
+    s_held = np.maximum(np.sqrt(L["kg"] * L["h"]), np.sqrt(R["kg"] * R["h"]))
+    # a moving side of a held face meets a wall: the flux of its mirror state
+    with np.errstate(invalid="ignore", divide="ignore"):     # walls have kg = 0; their values are not used
+        _, fwL, _, _, swL = hllc(L["h"], L["un"], L["ut"], L["lam"], L["kg"], L["h"], -L["un"], L["ut"], L["lam"],
+                                 L["kg"], h_dry)
+        _, fwR, _, _, swR = hllc(R["h"], -R["un"], R["ut"], R["lam"], R["kg"], R["h"], R["un"], R["ut"], R["lam"],
+                                 R["kg"], h_dry)
+    is_held = held != NOT_HELD
+    fh = np.where(is_held, 0.0, fh)
+    fn = np.where(held == HELD_RIGHT, fwL, np.where(held == HELD_LEFT, fwR, np.where(is_held, 0.5 * (PL + PR), fn)))
+    ft = np.where(is_held, 0.0, ft)
+    fl = np.where(is_held, 0.0, fl)
+    # closed faces: walls, and faces where a moving cell presses on resting material that friction holds (an open
+    # edge lets out what moves towards it; a face between two resting cells opens as soon as one of them moves)
+    edge = (onlyL & open_hi & (idx == n - 1)) | (onlyR & open_lo & (idx == 0))
+    fc = np.where((held == HELD_LEFT) | (held == HELD_RIGHT) | ((onlyL | onlyR) & ~edge), 1.0, 0.0)
+    s = np.where(held == HELD_RIGHT, np.maximum(s_held, swL),
+                 np.where(held == HELD_LEFT, np.maximum(s_held, swR), np.where(is_held, s_held, s)))
     none = ~inL & ~inR
     w = geom[LEN] * np.maximum(np.where(inL, L["inva"], 0.0), np.where(inR, R["inva"], 0.0))
-    out = [np.where(none, 0.0, a) for a in (fh, fn, ft, fl, fj)]
+    out = [np.where(none, 0.0, a) for a in (fh, fn, ft, fl, fc)]
     return (*out, np.where(none, 0.0, s * w), held)
 
 
@@ -208,22 +226,23 @@ def _balance(F, G, kg, hs, fx, fy, do_y):
     Lw, Le = fx[LEN][:, :-1], fx[LEN][:, 1:]
     P = 0.5 * kg * hs ** 2
     dh = Le * F[0][:, 1:] - Lw * F[0][:, :-1]
-    dmx = Le * F[1][:, 1:] - Lw * (F[1][:, :-1] + F[4][:, :-1]) - P * (Le - Lw)
+    dmx = Le * F[1][:, 1:] - Lw * F[1][:, :-1] - P * (Le - Lw)
     dmy = Le * F[2][:, 1:] - Lw * F[2][:, :-1]
     dl = Le * F[3][:, 1:] - Lw * F[3][:, :-1]
     if do_y:
         Ls, Ln = fy[LEN][:-1], fy[LEN][1:]
         dh = dh + Ln * G[0][1:] - Ls * G[0][:-1]
-        dmy = dmy + Ln * G[1][1:] - Ls * (G[1][:-1] + G[4][:-1]) - P * (Ln - Ls)
+        dmy = dmy + Ln * G[1][1:] - Ls * G[1][:-1] - P * (Ln - Ls)
         dmx = dmx + Ln * G[2][1:] - Ls * G[2][:-1]
         dl = dl + Ln * G[3][1:] - Ls * G[3][:-1]
     return dh, dmx, dmy, dl
 
 
 def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature,
-             transverse, do_y):
+             transverse, do_y, F, G):
     """Gravity along the bed, then transverse shear (gradients of the state ``qs``), basal Coulomb friction with
-    the centripetal load and pore-fluid viscosity as one impulse that never reverses the flow."""
+    the centripetal load as one impulse that never reverses the flow, the pore-fluid drag implicitly, and last
+    no momentum into the faces that carry no mass (``F[4]``, ``G[4]`` of the fluxes)."""
     wet = h > h_dry
     mx = np.where(wet, mx + dt * aux[GX] * h, 0.0)
     my = np.where(wet, my + dt * aux[GY] * h, 0.0)
@@ -253,11 +272,18 @@ def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int
     load = aux[GZ]
     if curvature:
         load = load + np.maximum(0.0, aux[CXX] * (mx / hs) ** 2 + aux[CYY] * (my / hs) ** 2)
-    res = (1.0 - lam) * load * h * tanphi + visc * m / hs ** 2
-    mnew = m - dt * res
+    res = (1.0 - lam) * load * h * tanphi
+    mnew = (m - dt * res) / (1.0 + dt * visc / hs ** 2)
     with np.errstate(invalid="ignore", divide="ignore"):
         r = np.where((m > 0.0) & (mnew > 0.0), mnew / np.where(m > 0.0, m, 1.0), 0.0)
-    return np.where(wet & (m > 0.0), mx * r, 0.0), np.where(wet & (m > 0.0), my * r, 0.0)
+    mx = np.where(wet & (m > 0.0), mx * r, 0.0)
+    my = np.where(wet & (m > 0.0), my * r, 0.0)
+    closed_w, closed_e = F[4][:, :-1] != 0.0, F[4][:, 1:] != 0.0
+    mx = np.where(((mx > 0.0) & closed_e) | ((mx < 0.0) & closed_w), 0.0, mx)
+    if do_y:
+        closed_s, closed_n = G[4][:-1] != 0.0, G[4][1:] != 0.0
+        my = np.where(((my > 0.0) & closed_n) | ((my < 0.0) & closed_s), 0.0, my)
+    return mx, my
 
 
 def _clip(h, hl, h_tol):
@@ -300,7 +326,7 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
     dh, dmx, dmy, dl = _balance(F, G, kg, q[H], fx, fy, do_y)
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
     mx, my = _sources(h, q[HU] - c * dmx, q[HV] - c * dmy, dt, q, kap, lam, aux, fx, fy, wall, tanphi,
-                      sin_phi_int, visc, h_dry, curvature, transverse, do_y)
+                      sin_phi_int, visc, h_dry, curvature, transverse, do_y, F, G)
     qn = _updated(q, wall, h, mx, my, hl, tracer)
     return (qn, dt, rate, kap) if details else (qn, dt)
 
@@ -336,6 +362,7 @@ def step_muscl(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int,
     dh, dmx, dmy, dl = _balance(F2, G2, kg2, qs[H], fx, fy, do_y)
     h, hl = _clip(0.5 * q[H] + 0.5 * (qs[H] - c * dh), 0.5 * q[HL] + 0.5 * (qs[HL] - c * dl), h_tol)
     mx, my = _sources(h, 0.5 * q[HU] + 0.5 * (qs[HU] - c * dmx), 0.5 * q[HV] + 0.5 * (qs[HV] - c * dmy), dt, qs,
-                      kap2, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature, transverse, do_y)
+                      kap2, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature, transverse, do_y,
+                      F2, G2)
     qn = _updated(q, wall, h, mx, my, hl, tracer)
     return qn, dt, rate

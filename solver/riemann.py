@@ -144,16 +144,24 @@ def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def face_is_held(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist):
-    """Static Coulomb balance of a face between two cells at rest.
+def face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist):
+    """Static Coulomb balance of the column between two cell centres: ``(drive, resist)``.
 
-    The column between the two cell centres feels the pressure difference ``P_L - P_R`` and the along-normal
-    gravity ``g_n h`` over the bed distance ``dist``; the bed resists with at most ``(1 - lambda) tan(phi_bed)
-    g_z h`` per unit area (``fric`` passed in holds ``(1 - lambda) tan(phi_bed) g_z``).  The face is held, and carries no mass,
-    if the driving force does not exceed that resistance.
+    The column feels the pressure difference ``P_L - P_R`` and the along-normal gravity ``g_n h`` over the bed
+    distance ``dist``; ``drive > 0`` pushes it from L towards R.  The bed resists with at most ``(1 - lambda)
+    tan(phi_bed) g_z h`` per unit area (``fric`` passed in holds ``(1 - lambda) tan(phi_bed) g_z``), ``resist``
+    in total.  Resting material is held if the drive towards where it would go does not exceed ``resist``.
     """
     drive = 0.5 * (kgL * hL * hL - kgR * hR * hR) + 0.5 * (gnL * hL + gnR * hR) * dist
     resist = 0.5 * (fricL * hL + fricR * hR) * dist
+    return drive, resist
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def face_is_held(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist):
+    """A face between two cells at rest is held, and carries no mass, if the drive of :func:`face_balance` in
+    either direction does not exceed the resistance."""
+    drive, resist = face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
     return abs(drive) <= resist
 
 

@@ -42,10 +42,10 @@ from .faces import face_flux
 from .riemann import hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
-                      pore_fluid_viscous, stopping_impulse, transverse_shear, wave_coefficient)
-from .state import (CXX, CYY, DIST, FH, FJ, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
+                      no_penetration, pore_fluid_drag, stopping_impulse, transverse_shear, wave_coefficient)
+from .state import (CXX, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
                     MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NSTAT, ST_CHANGED, ST_CLIPPED, ST_HMIN,
-                    ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_OUT, ST_RATE_X)
+                    ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL, ST_OUT, ST_RATE_X)
 
 TW = 256        # columns per strip
 W = 264         # stride of a scratch or static row: TW cells and two ghosts on each side, padded to 8
@@ -225,7 +225,8 @@ def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass,
         if strain_k > 0.0:
             rate = abs((ue - uw) * St[_u(sb + S_IDX * W + c)] + (vn - vs) * St[_u(sb + S_IDY * W + c)])
             k = mobilised_k(k, R[_u(r0 + R_KAP * W + c)], rate, dt_prev, strain_k)
-        k = k if (switching and h > h_dry and (u != 0.0 or v != 0.0)) else kfix
+        # with a mobilisation strain k is a state that only strain changes: a resting cell keeps its k
+        k = k if (switching and h > h_dry and (u != 0.0 or v != 0.0 or strain_k > 0.0)) else kfix
         _store_k(R, K, r0, k0, c, k, St[_u(sb + S_GZ * W + c)], h_dry)
     _store_k(R, K, r0, k0, la - 2, kfix, St[_u(sb + S_GZ * W + la - 2)], h_dry)
     _store_k(R, K, r0, k0, la + mt + 1, kfix, St[_u(sb + S_GZ * W + la + mt + 1)], h_dry)
@@ -237,7 +238,7 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, n, h_dry, Y)
     coefficients at ``kl``, static row ``sbL``) and column ``c0 + k + d`` of the slot at ``rr`` (``kr``,
     ``sbR``); ``un``/``ut`` are the offsets of the normal and tangential velocity rows, ``lenf`` that of the
     right cell's face length.  Fluxes go to column ``c0 + k`` of Y.  Faces that need more than HLLC (walls,
-    faces between cells at rest) are flagged in ``Y[FX]`` for :func:`_fix_faces`."""
+    faces that touch resting material) are flagged in ``Y[FX]`` for :func:`_fix_faces`."""
     for m in range(n):
         a = c0 + m
         b = a + d
@@ -253,9 +254,14 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, n, h_dry, Y)
         Y[_u(FN * W + a)] = fn
         Y[_u(FT * W + a)] = ft
         Y[_u(FL * W + a)] = fl
-        Y[_u(FJ * W + a)] = 0.0
+        Y[_u(FC * W + a)] = 0.0
+        # faces that touch resting material go to the static hold of _fix_faces: between two resting cells,
+        # and where the flux would drain a wet resting cell
+        restL = uL == 0.0 and vL == 0.0
+        restR = uR == 0.0 and vR == 0.0
         ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) and not (
-            uL == 0.0 and vL == 0.0 and uR == 0.0 and vR == 0.0)
+            (restL and restR) or (restL and fh > 0.0 and R[_u(rl + R_H * W + a)] > h_dry)
+            or (restR and fh < 0.0 and R[_u(rr + R_H * W + b)] > h_dry))
         wgt = St[_u(sbR + lenf + b)] * max(St[_u(sbL + S_INVA * W + a)], St[_u(sbR + S_INVA * W + b)])
         Y[_u(FS * W + a)] = sp * wgt if ordinary else 0.0
         Y[_u(FX * W + a)] = 0.0 if ordinary else 1.0
@@ -264,7 +270,7 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, n, h_dry, Y)
 @njit(**_JIT)
 def _fix_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n, open_lo, open_hi,
                whole_row, tanphi, h_dry, Y):
-    """Scalar pass over the faces the vector pass left (walls, edges, faces between cells at rest), with
+    """Scalar pass over the faces the vector pass left (walls, edges, faces that touch resting material), with
     :func:`solver.faces.face_flux` (first order).  ``open_lo``/``open_hi``: the lower / upper domain edge is
     open; it lies at face 0 / face n-1 (x faces) or at every face (``whole_row``, y faces).  ``distf``, ``gf``:
     offsets of the face distance and of the gravity along the face normal."""
@@ -287,16 +293,16 @@ def _fix_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, 
         fricR = (1.0 - lamR) * tanphi * St[_u(sbR + S_GZ * W + b)]
         wgt = max(St[_u(sbL + S_INVA * W + a)] if inL else 0.0, St[_u(sbR + S_INVA * W + b)] if inR else 0.0)
         wgt *= St[_u(sbR + lenf + b)]
-        fh, fn, ft, fl, fj, sp, _ = face_flux(
+        fh, fn, ft, fl, fc, sp, _ = face_flux(
             inL, hL, unL, utL, lamL, kgL, St[_u(sbL + gf + a)], fricL, hL, unL, utL,
             inR, hR, unR, utR, lamR, kgR, St[_u(sbR + gf + b)], fricR, hR, unR, utR,
             St[_u(sbR + distf + b)], open_lo and (whole_row or m == 0), open_hi and (whole_row or m == n - 1),
-            False, False, False, h_dry)
+            False, False, 0, h_dry)
         Y[_u(FH * W + a)] = fh
         Y[_u(FN * W + a)] = fn
         Y[_u(FT * W + a)] = ft
         Y[_u(FL * W + a)] = fl
-        Y[_u(FJ * W + a)] = fj
+        Y[_u(FC * W + a)] = fc
         Y[_u(FS * W + a)] = sp * wgt
 
 
@@ -339,7 +345,7 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
         Ps = 0.5 * K[_u(k0 + K_KG * W + c)] * hs * hs
         # flux balance: x faces (u normal), then y faces (v normal)
         dh = flux_difference(Le, Y[_u(FH * W + c)], Lw, Y[_u(FH * W + w)])
-        dmx = normal_momentum_difference(Le, Y[_u(FN * W + c)], Lw, Y[_u(FN * W + w)], Y[_u(FJ * W + w)], Ps)
+        dmx = normal_momentum_difference(Le, Y[_u(FN * W + c)], Lw, Y[_u(FN * W + w)], Ps)
         dmy = flux_difference(Le, Y[_u(FT * W + c)], Lw, Y[_u(FT * W + w)])
         dl = 0.0
         if tracer:
@@ -348,8 +354,7 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
             Ls = St[_u(sb + S_LENS * W + c)]
             Ln = St[_u(sbN + S_LENS * W + c)]
             dh += flux_difference(Ln, G[_u(gN + FH * W + c)], Ls, G[_u(gS + FH * W + c)])
-            dmy += normal_momentum_difference(Ln, G[_u(gN + FN * W + c)], Ls, G[_u(gS + FN * W + c)],
-                                              G[_u(gS + FJ * W + c)], Ps)
+            dmy += normal_momentum_difference(Ln, G[_u(gN + FN * W + c)], Ls, G[_u(gS + FN * W + c)], Ps)
             dmx += flux_difference(Ln, G[_u(gN + FT * W + c)], Ls, G[_u(gS + FT * W + c)])
             if tracer:
                 dl += flux_difference(Ln, G[_u(gN + FL * W + c)], Ls, G[_u(gS + FL * W + c)])
@@ -398,9 +403,12 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
         if curvature:
             load = centripetal_load(load, St[_u(sb + S_CXX * W + c)], St[_u(sb + S_CYY * W + c)], mx / hh, my / hh)
         res = basal_coulomb(lm, load, h, tanphi)
-        if visc > 0.0:
-            res += pore_fluid_viscous(visc, m, hh)
-        mx, my = stopping_impulse(mx, my, m, dt, res)
+        mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, hh) if visc > 0.0 else 0.0)
+        if do_y:
+            mx, my = no_penetration(mx, my, Y[_u(FC * W + w)], Y[_u(FC * W + c)], G[_u(gS + FC * W + c)],
+                                    G[_u(gN + FC * W + c)])
+        else:
+            mx, my = no_penetration(mx, my, Y[_u(FC * W + w)], Y[_u(FC * W + c)], 0.0, 0.0)
         wet = h > h_dry
         wall = R[_u(r0 + R_WALL * W + c)] != 0.0
         O[_u(c)] = hs if wall else h
@@ -411,16 +419,18 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
 
 
 @njit(fastmath={"nnan", "nsz", "reassoc"}, **_JIT)
-def _row_stats(O, R, sC, St, sb, la, mt, ca, out):
+def _row_stats(O, R, sC, St, sb, la, mt, ca, h_film, out):
     """Statistics of one updated row (the ``ST_*`` columns of :mod:`solver.state`, into ``out``): least depth,
-    any momentum, any depth changed, kinetic energy per unit density, first and last column with mass, clipped
-    volume.  One loop of sums and minima, which fastmath lets vectorise (the order of the sums differs from the
-    passes'), and two scans from the ends for the columns with mass."""
+    any momentum, any depth changed and the kinetic energy per unit density (of cells thicker than ``h_film``),
+    the moving volume, first and last column with mass, clipped volume.  One loop of sums and minima, which
+    fastmath lets vectorise (the order of the sums differs from the passes'), and two scans from the ends for the
+    columns with mass."""
     r0 = sC * NRING * W
     hmin = np.inf
     moving = 0.0
     changed = 0.0
     ke = 0.0
+    moving_vol = 0.0
     clipped = 0.0
     for n in range(mt):
         c = la + n
@@ -429,9 +439,13 @@ def _row_stats(O, R, sC, St, sb, la, mt, ca, out):
         my = O[_u(2 * W + c)]
         hmin = min(hmin, h)
         mov = mx != 0.0 or my != 0.0
-        moving += 1.0 if mov else 0.0
-        changed += 1.0 if h != R[_u(r0 + R_H * W + c)] else 0.0
-        ke += 0.5 * (mx * mx + my * my) / (h if mov else 1.0) * St[_u(sb + S_AREA * W + c)] if mov else 0.0
+        thick = h > h_film
+        h_old = R[_u(r0 + R_H * W + c)]
+        moving += 1.0 if (mov and thick) else 0.0
+        changed += 1.0 if (h != h_old and (thick or h_old > h_film)) else 0.0
+        a = St[_u(sb + S_AREA * W + c)]
+        ke += 0.5 * (mx * mx + my * my) / (h if mov else 1.0) * a if (mov and thick) else 0.0
+        moving_vol += h * a if mov else 0.0
         clipped += O[_u(4 * W + c)]
     ilo = 0
     while ilo < mt and not O[_u(la + ilo)] > 0.0:
@@ -443,6 +457,7 @@ def _row_stats(O, R, sC, St, sb, la, mt, ca, out):
     out[ST_MOVING] = moving > 0.0
     out[ST_CHANGED] = changed > 0.0
     out[ST_KE] = ke
+    out[ST_MOVING_VOL] = moving_vol
     out[ST_ILO] = ca + ilo if ilo < mt else 1 << 62
     out[ST_IHI] = ca + ihi if ilo < mt else -1
     out[ST_CLIPPED] = clipped
@@ -458,7 +473,7 @@ def _edge_dot(St, sb, la, mt, G, g):
 
 @njit(**_JIT)
 def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k_pass, mode, tanphi, sin_phi_int,
-                visc, h_dry, h_tol, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse,
+                visc, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse,
                 tracer, strain_k, dt_prev, dt, stats_t, rate_y_t):
     """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row)."""
     ny, nx = q.shape[1], q.shape[2]
@@ -500,7 +515,7 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
         st[ST_RATE_X] = _row_max(Y[FS * W + la - 1:FS * W + la + mt])
         _update_row(R, K, St, Y, G, gS, gN, (j - 1) % 4, sC, (j + 1) % 4, kC, sb, _srow(t, ny, j + 1), la, mt, dt,
                     tanphi, sin_phi_int, visc, h_dry, h_tol, do_y, curvature, transverse, tracer, O)
-        _row_stats(O, R, sC, St, sb, la, mt, ca, st)
+        _row_stats(O, R, sC, St, sb, la, mt, ca, h_film, st)
         out = 0.0
         if x_lo:
             out -= St[_u(sb + S_LENW * W + la)] * Y[_u(FH * W + la - 1)]
@@ -520,7 +535,7 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
 
 
 @njit(parallel=True, **_JIT)
-def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, h_dry, h_tol,
+def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, h_dry, h_tol, h_film,
               open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse, tracer, strain_k, dt_prev,
               dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y):
     """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
@@ -543,7 +558,7 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
         jb = min(j1, ja + per)
         if ja < jb:
             _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, cb - ca, ja, jb, ch == 0, k_act, k_pass, mode, tanphi,
-                        sin_phi_int, visc, h_dry, h_tol, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
+                        sin_phi_int, visc, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
                         curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t)
     _reduce_strips(stats_t, rate_y_t, t0, t0 + nt, j0, j1, do_y, stats, rate_y)
 
@@ -562,6 +577,7 @@ def _reduce_strips(stats_t, rate_y_t, ta, tb, j0, j1, do_y, stats, rate_y):
             s[ST_MOVING] = max(s[ST_MOVING], b[ST_MOVING])
             s[ST_CHANGED] = max(s[ST_CHANGED], b[ST_CHANGED])
             s[ST_KE] += b[ST_KE]
+            s[ST_MOVING_VOL] += b[ST_MOVING_VOL]
             s[ST_ILO] = min(s[ST_ILO], b[ST_ILO])
             s[ST_IHI] = max(s[ST_IHI], b[ST_IHI])
             s[ST_CLIPPED] += b[ST_CLIPPED]

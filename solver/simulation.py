@@ -23,9 +23,9 @@ from .pore_pressure import PorePressure
 from .processes import pore_pressure_process
 from .recorders import Gauges, Maxima, Snapshots
 from .scene import Scene
-from .state import H, HU, HV, ST_CHANGED, ST_CLIPPED, ST_KE, ST_MOVING
+from .state import GZ, H, HU, HV, ST_CHANGED, ST_CLIPPED, ST_KE, ST_MOVING, ST_MOVING_VOL
 from .steppers import make_stepper
-from .stop_rules import STOP_REASONS, AtRest, KineticEnergy, StepReport
+from .stop_rules import STOP_REASONS, AtRest, Deposition, KineticEnergy, StepReport
 
 
 @dataclass
@@ -56,6 +56,12 @@ class Result:
     gauge_cells: list = field(default_factory=list)
     lam: np.ndarray | None = None
     lam_at_rest: np.ndarray | None = None
+    deposition_time: float = math.nan   # s, when the deposit took its final footprint (NaN: not formed)
+    rest_time: float = math.nan         # s, after which nothing thicker than a grain moved (NaN: still moving)
+    moving_fraction: float = math.nan   # volume fraction with momentum at the end, films included
+    history_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    history_moving: np.ndarray = field(default_factory=lambda: np.zeros(0))   # moving volume fraction per step
+    history_ke: np.ndarray = field(default_factory=lambda: np.zeros(0))       # kinetic energy per step (m^5/s^2)
     settings: dict = field(default_factory=dict)
 
     @property
@@ -82,7 +88,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
              stop_at_rest: bool = True, *, h_dry: float | None = None, save_times=(), gauges=(),
              track_maxima: bool = True, arrival_depth: float | None = None, rest_ke_fraction: float = 1e-6,
              rest_duration: float = 0.5, max_steps: int = 50_000_000,
-             pore_pressure: PorePressure | None = None) -> Result:
+             pore_pressure: PorePressure | None = None, deposit_threshold: float | None = None,
+             deposit_ke_fraction: float = 1e-3, deposit_window: float | None = None) -> Result:
     """Run one debris-flow simulation from release (t = 0) to ``t_end`` or until the mass stops.
 
     Parameters
@@ -91,9 +98,12 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     t_end : end time (s), > 0.
     order : 1 (the paper's first-order Godunov scheme) or 2 (MUSCL-minmod reconstruction with Heun's step).
     cfl : Courant number in (0, 1] (first order: the one aimed at; a step is redone if it came out above 1).
-    stop_at_rest : end early when the mass has stopped, by the first of two rules: the state is a fixed point
-        of the scheme (every cell at rest and no depth changed in a step), or the kinetic energy has stayed below
-        ``rest_ke_fraction`` of its peak for ``rest_duration`` seconds.  ``Result.stop_reason`` names the rule.
+    stop_at_rest : end early when the mass has stopped, by the first of three rules: the state is a fixed point
+        of the scheme (every cell at rest and no depth changed in a step), the kinetic energy has stayed below
+        ``rest_ke_fraction`` of its peak for ``rest_duration`` seconds, or the deposit is formed
+        (:class:`~solver.stop_rules.Deposition`).  ``Result.stop_reason`` names the rule.  Cells thinner than
+        ``material.grain_diameter`` count for none of them.  With ``False`` the run goes on to ``t_end`` and
+        still reports ``deposition_time``, ``rest_time`` and ``moving_fraction``.
     h_dry : depth (m) below which a cell keeps its mass but has no velocity; default 1e-6 of the deepest release.
     save_times : times (s) at which to keep a copy of the depth field (``Result.snapshots``).
     gauges : (x, y) points; the depth of the nearest cell is recorded every step (``Result.gauge_depth``).
@@ -103,6 +113,11 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         ramp to ``material.lambda0``, then advection and diffusive relaxation).  Without it, or for a dry
         material (λ0 = 0 and no fluid), λ stays the constant ``material.lambda0`` and none of that code runs.
         With it, the fixed-point rest rule is only applied after the ramp (a rising λ can remobilise a pile).
+    deposit_threshold : thickness (m) of the isopach whose footprint the deposition rule watches; default 1e-2 of
+        the deepest release.
+    deposit_ke_fraction, deposit_window : the deposition rule: kinetic energy below this fraction of its peak and
+        the footprint's limits unchanged to the cell for ``deposit_window`` s; default 50 cell crossings of the
+        release's gravity wave, ``50 dx / sqrt(g_z h0_max)``.  See ``docs/deposition.md``.
     """
     t_end = float(t_end)
     _check("t_end", t_end, 0.0, math.inf, hi_open=True)
@@ -111,6 +126,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         raise ValueError(f"order must be 1 or 2, got {order!r}")
     _check("rest_ke_fraction", float(rest_ke_fraction), 0.0, 1.0, hi_open=True)
     _check("rest_duration", float(rest_duration), 0.0, math.inf, lo_open=False, hi_open=True)
+    _check("deposit_ke_fraction", float(deposit_ke_fraction), 0.0, 1.0, hi_open=True)
     save_times = np.sort(np.asarray(save_times, dtype=float).ravel())
     if save_times.size and (not np.all(np.isfinite(save_times)) or save_times[0] < 0.0):
         raise ValueError("save_times must be finite times >= 0 s")
@@ -133,7 +149,29 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     snapshots = Snapshots(q, save_times)
     gauge_rec = Gauges(q, [terrain.cell_index(*p) for p in gauges])
     recorders = [r for r in (maxima, gauge_rec if gauge_rec.cells else None) if r is not None]
+    hmax = float(scene.depth.max())
+    if deposit_threshold is None:
+        deposit_threshold = 1e-2 * hmax
+    _check("deposit_threshold", float(deposit_threshold), 0.0, math.inf, hi_open=True)
+    if deposit_window is None:
+        gz = float(terrain.aux[GZ].max())
+        deposit_window = 50.0 * min(terrain.dx, terrain.dy if ny > 1 else terrain.dx) / math.sqrt(
+            max(gz * hmax, 1e-300))
+    _check("deposit_window", float(deposit_window), 0.0, math.inf, hi_open=True)
+    deposition = Deposition(deposit_ke_fraction, deposit_window)
     rules = [AtRest(after=pore.rest_after), KineticEnergy(rest_ke_fraction, rest_duration)] if stop_at_rest else []
+    history_t, history_moving, history_ke = [], [], []
+    last_moving = 0.0
+    moving_now = True
+
+    def footprint(h=q[H]):
+        j0, j1, i0, i1 = box
+        dep = h[j0:j1, i0:i1] > deposit_threshold
+        rows = np.flatnonzero(dep.any(axis=1))
+        if rows.size == 0:
+            return None
+        cols = np.flatnonzero(dep.any(axis=0))
+        return (j0 + int(rows[0]), j0 + int(rows[-1]), i0 + int(cols[0]), i0 + int(cols[-1]))
 
     t = 0.0
     steps = 0
@@ -165,9 +203,19 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         for rec in recorders:
             rec.record(q, t, box)
         snapshots.record(q, t, box)
-        report = StepReport(t=t, dt=dt, moving=bool(st[:, ST_MOVING].any()), changed=bool(st[:, ST_CHANGED].any()),
-                            kinetic_energy=float(st[:, ST_KE].sum()))
+        moving_now = bool(st[:, ST_MOVING].any())
+        if moving_now:
+            last_moving = t
+        report = StepReport(t=t, dt=dt, moving=moving_now, changed=bool(st[:, ST_CHANGED].any()),
+                            kinetic_energy=float(st[:, ST_KE].sum()), footprint=footprint)
+        volume = float(st[:, ST_MOVING_VOL].sum())
+        history_t.append(t)
+        history_moving.append(volume / (mass0 - outflow) if mass0 > outflow else 0.0)
+        history_ke.append(report.kinetic_energy)
+        deposited = deposition.check(report)
         stop = next((r for r in (rule.check(report) for rule in rules) if r is not None), None)
+        if stop is None and stop_at_rest and deposited is not None:
+            stop = deposited
         if stop is not None:
             reason = stop
             break
@@ -191,9 +239,15 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         snapshots=np.asarray(snapshots.depths) if snapshots.depths else None,
         gauge_times=np.asarray(gauge_rec.times),
         gauge_depth=np.asarray(gauge_rec.depths) if gauge_rec.cells else None, gauge_cells=gauge_rec.cells,
-        lam=state.lam.copy(), lam_at_rest=pore.lam_at_rest,
+        lam=state.lam.copy(), lam_at_rest=pore.lam_at_rest, deposition_time=deposition.time,
+        rest_time=last_moving if not moving_now else math.nan,
+        moving_fraction=history_moving[-1] if history_moving else 0.0,
+        history_time=np.asarray(history_t), history_moving=np.asarray(history_moving),
+        history_ke=np.asarray(history_ke),
         settings=dict(order=order, cfl=cfl, h_dry=setup.h_dry, arrival_depth=arrival_depth,
                       rest_ke_fraction=rest_ke_fraction, rest_duration=rest_duration, t_end=t_end,
+                      deposit_threshold=float(deposit_threshold), deposit_ke_fraction=float(deposit_ke_fraction),
+                      deposit_window=float(deposit_window), grain_diameter=material.grain_diameter,
                       curvature=setup.curvature, transverse=setup.transverse, y_sweep=setup.do_y,
                       pore_pressure=pore.tracer),
     )

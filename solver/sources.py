@@ -14,14 +14,15 @@ Lateral stress (sec. 3)
 Flux balance (sec. 2)
     :func:`flux_difference` and :func:`normal_momentum_difference`: what flows out of a cell minus what flows in
     through its two faces along one direction, per unit time, with the pressure correction of a cell whose two
-    faces differ in length and the jump of a face held by static friction.
+    faces differ in length.
 
 Sources (sec. 4), applied after the conservative update as one fractional step
     :func:`gravity_along_bed` ``g_x h``; then the resistances, each an impulse that slows the flow and never
     reverses it: :func:`transverse_shear` ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)``,
     :func:`basal_coulomb` ``(1-lambda) (g_z + a_n) h tan(phi_bed)`` with the centripetal load
-    :func:`centripetal_load` ``a_n = max(0, C_xx u^2 + C_yy v^2)``, :func:`pore_fluid_viscous`
-    ``2 v_f mu |v| / (rho h)``, brought together by :func:`stopping_impulse`.
+    :func:`centripetal_load` ``a_n = max(0, C_xx u^2 + C_yy v^2)``, the pore-fluid drag
+    :func:`pore_fluid_drag` ``2 v_f mu |v| / (rho h)``, brought together by :func:`stopping_impulse`; last
+    :func:`no_penetration` at faces that carry no mass.
 
 A term a scene does not need is not called: the loops test ``curvature``, ``transverse``, ``visc > 0`` (a
 run-wide constant, so the branch costs nothing per cell).
@@ -80,14 +81,13 @@ def flux_difference(len_hi, flux_hi, len_lo, flux_lo):
 
 
 @njit(**_PURE)
-def normal_momentum_difference(len_hi, flux_hi, len_lo, flux_lo, jump_lo, pressure):
-    """Net outflow of momentum normal to the two faces, ``L_hi F_hi - L_lo (F_lo + J_lo) - P (L_hi - L_lo)``.
+def normal_momentum_difference(len_hi, flux_hi, len_lo, flux_lo, pressure):
+    """Net outflow of momentum normal to the two faces, ``L_hi F_hi - L_lo F_lo - P (L_hi - L_lo)``.
 
-    ``J_lo`` is the jump of the lower face as the upper cell sees it (non-zero only on a face held by static
-    friction); the last term is the pressure ``P = kappa g_z h^2 / 2`` of the cell on the difference of its face
-    lengths, which keeps a lake at rest on a mapped grid.
+    The last term is the pressure ``P = kappa g_z h^2 / 2`` of the cell on the difference of its face lengths,
+    which keeps a lake at rest on a mapped grid.
     """
-    return len_hi * flux_hi - len_lo * (flux_lo + jump_lo) - pressure * (len_hi - len_lo)
+    return len_hi * flux_hi - len_lo * flux_lo - pressure * (len_hi - len_lo)
 
 
 @njit(**_PURE)
@@ -128,18 +128,35 @@ def basal_coulomb(lam, load, h, tan_phi_bed):
 
 
 @njit(**_PURE)
-def pore_fluid_viscous(visc, speed_h, h):
-    """Pore-fluid viscous resistance ``2 v_f mu |v| / (rho h)``; ``visc = 2 v_f mu / rho`` and ``speed_h = h |v|``."""
-    return visc * speed_h / (h * h)
+def pore_fluid_drag(visc, h):
+    """Rate ``2 v_f mu / (rho h^2)`` (1/s) at which the pore-fluid viscous resistance ``2 v_f mu |v| / (rho h)``
+    slows the flow; ``visc = 2 v_f mu / rho``.  Linear in the speed, so it is applied implicitly
+    (:func:`stopping_impulse`): in a thin film it is stiff (``dt visc / h^2 >> 1``), and an explicit impulse would
+    stop a film that should slide at its terminal speed."""
+    return visc / (h * h)
 
 
 @njit(**_PURE)
-def stopping_impulse(mx, my, m, dt, resistance):
+def stopping_impulse(mx, my, m, dt, resistance, drag):
     """Momentum ``(mx, my)`` of magnitude ``m`` after the resistance (per unit area, along the velocity) acting
-    over dt: the speed falls by ``dt resistance / h`` and stops at zero, never reversing.  Returns ``(mx, my)``;
-    a cell at rest stays at rest."""
-    m_new = m - dt * resistance
+    over dt and a linear drag of rate ``drag`` (1/s): ``|m|' = max(0, |m| - dt resistance) / (1 + dt drag)``.
+    The speed falls and stops at zero, never reversing.  Returns ``(mx, my)``; a cell at rest stays at rest."""
+    m_new = (m - dt * resistance) / (1.0 + dt * drag)
     r = m_new / (m if m > 0.0 else 1.0)
     moving = m > 0.0
     return ((mx * r if m_new > 0.0 else 0.0) if moving else mx,
             (my * r if m_new > 0.0 else 0.0) if moving else my)
+
+
+@njit(**_PURE)
+def no_penetration(mx, my, closed_w, closed_e, closed_s, closed_n):
+    """Momentum with its components into faces that carry no mass removed (``closed_*`` non-zero: a wall or a
+    face held by static friction, :mod:`solver.faces`).
+
+    Such a face is a rigid contact: it supplies whatever normal reaction keeps the material from entering it.
+    Without this a cell pressed against a wall or against held resting material on a slope steeper than phi_bed
+    keeps a velocity into the face, of order ``(g_x - mu g_z) dx / c``, at which the mirror state's impact pressure
+    balances the excess of gravity over friction: no mass moves, but the cell never comes to rest."""
+    mx = 0.0 if (mx > 0.0 and closed_e != 0.0) or (mx < 0.0 and closed_w != 0.0) else mx
+    my = 0.0 if (my > 0.0 and closed_n != 0.0) or (my < 0.0 and closed_s != 0.0) else my
+    return mx, my

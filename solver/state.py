@@ -20,12 +20,13 @@ Face geometry ``fx[k, j, f]`` (x faces, f = 0..nx) and ``fy[k, f, i]`` (y faces,
 Face fluxes ``F[j, c, f]`` (x faces) and ``G[f, c, i]`` (y faces), in the face's normal/tangential frame (the
 component index sits in the middle so that one row of faces is one contiguous block; the first-order row sweep
 keeps the same components in its scratch rows):
-    FH, FN, FT, FL  mass, normal momentum, tangential momentum and tracer flux seen by the left (lower) cell
-    FJ              normal-momentum jump: the right (upper) cell sees FN + FJ.  Zero except on faces held by
-                    static Coulomb friction, where each side feels its own hydrostatic pressure (the bed takes up
-                    the difference).
+    FH, FN, FT, FL  mass, normal momentum, tangential momentum and tracer flux through the face (both sides
+                    see the same: a face held by static friction carries no mass but transmits a normal stress)
+    FC              1 where the face carries no mass: a wall or a face held by static friction (the cells beside
+                    it lose their momentum into it, solver.sources.no_penetration)
     FS              ``|S| L / A`` of the face (time-step bound; row sweep)
-    FX              1 where the row sweep's vector pass left the face to its scalar pass (walls, faces at rest)
+    FX              1 where the row sweep's vector pass left the face to its scalar pass (walls, faces that touch
+                    resting material)
 
 Packed primitives ``P[j, k, i]`` that the second-order passes (:mod:`solver.muscl`) write once per stage for the
 transverse-shear source:
@@ -43,11 +44,15 @@ NAUX = 6
 LEN, DIST = 0, 1
 NFACE = 2
 
-FH, FN, FT, FL, FJ, FS, FX = 0, 1, 2, 3, 4, 5, 6
+FH, FN, FT, FL, FC, FS, FX = 0, 1, 2, 3, 4, 5, 6
 NFLUX = 7
 
 PU, PV, PSTRESS, PBAND = 0, 1, 2, 3
 NPRIM = 4
+
+# How a face is held by static friction (solver.faces): not at all, between two resting cells, or with only the
+# left / right cell at rest (the moving side meets a wall)
+NOT_HELD, HELD_BOTH, HELD_LEFT, HELD_RIGHT = 0, 1, 2, 3
 
 # Lateral stress (earth-pressure) modes of Material.earth_pressure, as the kernels receive them
 MODE_SWITCHING, MODE_ACTIVE, MODE_PASSIVE, MODE_ISOTROPIC = 0, 1, 2, 3
@@ -60,12 +65,14 @@ DIV_TOL = 1e-3
 
 # Columns of the per-row statistics ``stats[j, :]`` that every step writes:
 #   ST_HMIN     least depth of the row (negative: the step broke positivity and is retried)
-#   ST_MOVING   1 if any cell of the row has momentum
-#   ST_CHANGED  1 if any depth of the row changed
-#   ST_KE       kinetic energy per unit density, sum of h |v|^2 / 2 times the cell area (m^5/s^2)
+#   ST_MOVING   1 if any cell of the row thicker than the film depth (Setup.h_film) has momentum
+#   ST_CHANGED  1 if the depth of any cell of the row changed, other than in films below the film depth
+#   ST_KE       kinetic energy per unit density of the cells thicker than the film depth, sum of h |v|^2 / 2 times
+#               the cell area (m^5/s^2)
 #   ST_ILO/IHI  first and last column holding mass (ILO > IHI: none)
 #   ST_CLIPPED  volume of round-off negative depths set to zero (m^3)
 #   ST_OUT      volume flux out of open domain edges (m^3/s; first-order row sweep)
 #   ST_RATE_X   largest |S| L / A of the row's x faces (1/s; first-order row sweep)
-ST_HMIN, ST_MOVING, ST_CHANGED, ST_KE, ST_ILO, ST_IHI, ST_CLIPPED, ST_OUT, ST_RATE_X = range(9)
-NSTAT = 9
+#   ST_MOVING_VOL  volume of the row's cells that have momentum, films included (m^3)
+ST_HMIN, ST_MOVING, ST_CHANGED, ST_KE, ST_ILO, ST_IHI, ST_CLIPPED, ST_OUT, ST_RATE_X, ST_MOVING_VOL = range(10)
+NSTAT = 10

@@ -25,10 +25,11 @@ from solver import Material, PorePressure, Scene, Terrain
 CITATION = ("Denlinger, R. P. and Iverson, R. M. (2001), Flow of variably fluidized granular masses across "
             "three-dimensional terrain: 2. Numerical predictions and experimental tests, J. Geophys. Res. 106(B1).")
 
+# grain diameters: the flume sand is about 0.5 mm; the USGS mixture is 56 % gravel (2-32 mm), about 1 cm
 SAND = Material(phi_bed=29.0, phi_int=40.0, lambda0=0.0, rho=1600.0, rho_f=0.0, viscosity=2e-5,
-                fluid_fraction=0.4)
+                fluid_fraction=0.4, grain_diameter=5e-4)
 DEBRIS = Material(phi_bed=28.0, phi_int=42.0, lambda0=0.9, rho=2000.0, rho_f=1200.0, viscosity=0.1,
-                  fluid_fraction=0.4)
+                  fluid_fraction=0.4, grain_diameter=0.01)
 DEBRIS_PORE = PorePressure(d_body=1e-4, d_snout=1e-2, ramp_time=1.0, snout_threshold=1e-3)
 
 

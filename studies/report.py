@@ -39,12 +39,13 @@ def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, dra
     save = np.round(np.arange(step, exp.t_end + 1e-9, step), 9)
     t0 = time.perf_counter()
     r = simulate(scene, material, exp.t_end, order=order, pore_pressure=pp, save_times=save,
-                 gauges=[(g, 0.0) for g in exp.gauges])
+                 gauges=[(g, 0.0) for g in exp.gauges], deposit_threshold=exp.threshold)
     wall = time.perf_counter() - t0
     summary = deposit_summary(r, t, exp.threshold, origin_x=exp.release_x)
     meta = dict(name=exp.name, description=exp.description, citation=exp.citation, dx=t.dx, order=order,
                 version=__version__, wall_time_s=wall, solver_wall_time_s=r.wall_time, steps=r.steps,
                 cell_updates=r.cell_updates, stop_reason=r.stop_reason, stop_rule=r.stop_rule, time=r.time,
+                deposition_time=r.deposition_time, rest_time=r.rest_time, moving_fraction=r.moving_fraction,
                 drained_snouts=drained_snouts, k_strain=k_strain, summary=summary, settings=r.settings)
     np.savez_compressed(
         out / "result.npz", x=t.x, y=t.y, z=t.z, depth=r.depth, u=r.u, v=r.v, max_depth=r.max_depth,

@@ -54,11 +54,12 @@ def test_mangeney_rough_incline(mode):
 
 
 def test_mangeney_with_switching_k_lies_between_the_fixed_k_fronts():
-    """With k switching, the reservoir (div v = 0) keeps k = 1 and the fan is active, so the front must lie between
-    the exact fronts for K = k_act and K = 1 (both exact solutions of the same equations with fixed K)."""
+    """With the paper's instantaneous k switch, the reservoir (div v = 0) keeps k = 1 and the fan is active, so the
+    front must lie between the exact fronts for K = k_act and K = 1 (both exact solutions of the same equations
+    with fixed K)."""
     n = 800
     t = Terrain.plane(30.0, nx=n, dx=60.0 / n, x_min=-30.0)
-    mat = Material(phi_bed=20.0, phi_int=30.0)
+    mat = Material(phi_bed=20.0, phi_int=30.0, k_strain=0.0)
     r = simulate(Scene(t, np.where(t.x < 0.0, 1.0, 0.0)[None, :], boundary="open"), mat, 2.0, stop_at_rest=False)
     front = t.x[np.flatnonzero(r.depth[0] > 1e-6)[-1]]
     lo = mangeney_front(2.0, 1.0, 30.0, 20.0, mat.k_act_pass[0])

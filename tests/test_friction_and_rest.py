@@ -99,22 +99,22 @@ def test_collapse_stops_and_stays():
     assert np.count_nonzero(r.depth > 1e-4) > np.count_nonzero(h0)
 
 
-def test_mobilisation_strain_removes_the_chatter_of_the_k_switch():
-    """With the instantaneous switch a sand column keeps spreading at low speed long after it should have stopped;
-    with a mobilisation strain k follows its target smoothly and the collapse stops quickly, close to the
-    fixed-k (active) deposit.  A huge mobilisation strain keeps k at its value at rest, 1."""
+def test_sand_column_collapse_stops_with_either_k_and_keeps_its_symmetry():
+    """A sand column collapses and stops within a second with the paper's instantaneous k switch and with the
+    default mobilisation strain (the static hold of every face that touches resting material removes the creep
+    that the switch used to drive); the deposit is symmetric, and a huge mobilisation strain keeps k at its value
+    at rest, 1."""
     n, dx = 60, 0.005
     t = Terrain.from_dem(np.zeros((n, n)), dx=dx, x0=-0.15, y0=-0.15)
     X, Y = np.meshgrid(t.x, t.y)
     h0 = np.where((np.abs(X) < 0.03) & (np.abs(Y) < 0.03), 0.03, 0.0)
     sand = dict(phi_bed=29.0, phi_int=40.0)
-    switch = simulate(Scene(t, h0), Material(**sand), 4.0)
-    smooth = simulate(Scene(t, h0), Material(**sand, k_strain=0.05), 4.0)
-    fixed = simulate(Scene(t, h0), Material(**sand, earth_pressure="active"), 4.0)
-    assert smooth.stop_reason == "at_rest" and smooth.time < 0.5 < switch.time
-    # the chatter flattens the pile to a third of its fixed-k thickness; the mobilised k keeps most of it
-    assert switch.depth.max() < 0.4 * fixed.depth.max() and smooth.depth.max() > 0.75 * fixed.depth.max()
-    np.testing.assert_allclose(smooth.depth, smooth.depth[::-1], atol=1e-12)      # still symmetric
+    for k_strain in (0.0, Material().k_strain):
+        r = simulate(Scene(t, h0), Material(**sand, k_strain=k_strain), 4.0)
+        assert r.stop_reason in ("at_rest", "deposited") and r.time < 1.0
+        np.testing.assert_allclose(r.depth, r.depth[::-1], atol=1e-12)
+        np.testing.assert_allclose(r.depth, r.depth.T, atol=1e-12)
+        assert r.mass_error < 1e-12
     iso = simulate(Scene(t, h0), Material(**sand, earth_pressure="isotropic"), 0.1, stop_at_rest=False)
     stiff = simulate(Scene(t, h0), Material(**sand, k_strain=1e5), 0.1, stop_at_rest=False)
     np.testing.assert_allclose(stiff.depth, iso.depth, atol=1e-4 * h0.max())

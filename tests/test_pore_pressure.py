@@ -87,4 +87,4 @@ def test_pore_pressure_lengthens_runout_and_is_recorded_at_deposition():
     assert front(wet) > front(dry) + 1.0
     dep = wet.depth[0] > 1e-3
     assert np.all(np.isfinite(wet.lam_at_rest[0, dep]) | (wet.u[0, dep] != 0))
-    assert np.nanmax(wet.lam_at_rest) <= 0.9 and np.nanmin(wet.lam_at_rest) >= 0.6
+    assert np.nanmax(wet.lam_at_rest) <= 0.9 and np.nanmin(wet.lam_at_rest) >= 0.6 - 1e-12
