@@ -166,7 +166,8 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
             fh, fn, ft, fl, fc, sw, hold = _face(
                 q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, inL, j, iL, inR, j, iR,
                 iL >= 1 and wall[j, iL - 1] == 0, j, iL - 1, iR + 1 < nx and wall[j, iR + 1] == 0, j, iR + 1,
-                fx[LEN, j, f], fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, reuse_held, np.int64(held[j, f]))
+                fx[LEN, j, f], fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, reuse_held,
+                np.int64(held[j, f]))
             held[j, f] = hold
             _put(F[j], f, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
@@ -197,7 +198,8 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
             fh, fn, ft, fl, fc, sw, hold = _face(
                 q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, inL, jL, i, inR, jR, i,
                 jL >= 1 and wall[jL - 1, i] == 0, jL - 1, i, jR + 1 < ny and wall[jR + 1, i] == 0, jR + 1, i,
-                fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held, np.int64(held[f, i]))
+                fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held,
+                np.int64(held[f, i]))
             held[f, i] = hold
             _put(G[f], i, fh, fn, ft, fl, fc)
             smax = max(smax, sw)

@@ -134,21 +134,6 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
 
     terrain = scene.terrain
     ny, nx = terrain.shape
-    pore = pore_pressure_process(pore_pressure, material, (ny, nx))
-    setup = make_setup(scene, material, order, h_dry, tracer=pore.tracer)
-    state = initial_state(scene, material, setup)
-    pore.start(state)
-    stepper = make_stepper(setup, state, cfl)
-    q = state.q
-    if arrival_depth is None:
-        arrival_depth = 1e-3 * float(scene.depth.max())
-    area = terrain.cell_area
-    mass0 = float(np.sum(q[H] * area))
-
-    maxima = Maxima(q, setup.h_dry, arrival_depth) if track_maxima else None
-    snapshots = Snapshots(q, save_times)
-    gauge_rec = Gauges(q, [terrain.cell_index(*p) for p in gauges])
-    recorders = [r for r in (maxima, gauge_rec if gauge_rec.cells else None) if r is not None]
     hmax = float(scene.depth.max())
     if deposit_threshold is None:
         deposit_threshold = 1e-2 * hmax
@@ -158,20 +143,32 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         deposit_window = 50.0 * min(terrain.dx, terrain.dy if ny > 1 else terrain.dx) / math.sqrt(
             max(gz * hmax, 1e-300))
     _check("deposit_window", float(deposit_window), 0.0, math.inf, hi_open=True)
+    pore = pore_pressure_process(pore_pressure, material, (ny, nx))
+    setup = make_setup(scene, material, order, h_dry, tracer=pore.tracer)
+    state = initial_state(scene, material, setup)
+    pore.start(state)
+    stepper = make_stepper(setup, state, cfl)
+    q = state.q
+    if arrival_depth is None:
+        arrival_depth = 1e-3 * hmax
+    area = terrain.cell_area
+    mass0 = float(np.sum(q[H] * area))
+
+    maxima = Maxima(q, setup.h_dry, arrival_depth) if track_maxima else None
+    snapshots = Snapshots(q, save_times)
+    gauge_rec = Gauges(q, [terrain.cell_index(*p) for p in gauges])
+    recorders = [r for r in (maxima, gauge_rec if gauge_rec.cells else None) if r is not None]
     deposition = Deposition(deposit_ke_fraction, deposit_window)
     rules = [AtRest(after=pore.rest_after), KineticEnergy(rest_ke_fraction, rest_duration)] if stop_at_rest else []
     history_t, history_moving, history_ke = [], [], []
     last_moving = 0.0
     moving_now = True
 
-    def footprint(h=q[H]):
+    def footprint():
+        """Index limits of the cells thicker than the deposit threshold (None: none are)."""
         j0, j1, i0, i1 = box
-        dep = h[j0:j1, i0:i1] > deposit_threshold
-        rows = np.flatnonzero(dep.any(axis=1))
-        if rows.size == 0:
-            return None
-        cols = np.flatnonzero(dep.any(axis=0))
-        return (j0 + int(rows[0]), j0 + int(rows[-1]), i0 + int(cols[0]), i0 + int(cols[-1]))
+        limits = active_box(np.asarray(q[H, j0:j1, i0:i1] > deposit_threshold, dtype=float), 0)
+        return None if limits is None else (j0 + limits[0], j0 + limits[1], i0 + limits[2], i0 + limits[3])
 
     t = 0.0
     steps = 0

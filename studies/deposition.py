@@ -10,7 +10,7 @@ import time
 
 from solver import simulate
 
-from .experiments import EXPERIMENTS
+from .experiments import EXPERIMENTS, SAND_GATE
 
 
 def main(argv):
@@ -24,7 +24,7 @@ def main(argv):
     t0 = time.perf_counter()
     r = simulate(scene, mat, exp.t_end, order=order, pore_pressure=exp.pore_pressure, deposit_threshold=exp.threshold)
     t = scene.terrain
-    behind = float((r.depth * t.cell_area)[:, t.x < 0.625].sum() / r.mass_initial) if exp.kind == "sand" else 0.0
+    behind = float((r.depth * t.cell_area)[:, t.x < SAND_GATE].sum() / r.mass_initial) if exp.kind == "sand" else 0.0
     print(f"{name} k_strain={mat.k_strain} order={order} dx={t.dx}: {r.stop_reason} at {r.time:.2f} s, "
           f"deposition_time {r.deposition_time:.2f} s, rest_time {r.rest_time:.2f} s, moving fraction "
           f"{r.moving_fraction:.4f}, behind the gate {behind:.3f}, mass error {r.mass_error:.1e}, "

@@ -72,11 +72,14 @@ def _cells(length: float, dx: float) -> int:
     return int(round(length / dx))
 
 
+SAND_GATE = 0.625                  # m, bed x of the sand flume's gate line
+
+
 def sand_scene(dx: float, narrow: bool) -> Scene:
     x0, x1, width = 0.50, 1.40, 0.20
     t = Terrain.profile((31.4, 0.0), breaks=(1.0,), radii=(0.1,), nx=_cells(x1 - x0, dx), ny=_cells(width, dx),
                         dx=dx, x_min=x0)
-    gate, depth, length = 0.625, 0.0359, 0.081
+    gate, depth, length = SAND_GATE, 0.0359, 0.081
     wedge = np.clip(depth * (t.x - (gate - length)) / length, 0.0, None) * (t.x < gate)
     h0 = np.broadcast_to(wedge, t.shape).copy()
     walls = None
