@@ -142,11 +142,15 @@ def summary(ds: xr.Dataset) -> str:
     fixed = json.loads(ds.attrs.get("fixed_parameters", "{}"))
     if fixed:
         lines.append("  fixed: " + ", ".join(f"{k} = {v:g}" for k, v in fixed.items()))
-    for var in ("runout", "travel_angle", "deposit_area", "max_thickness", "stop_time"):
+    for var in ("runout", "travel_angle", "deposit_area", "max_thickness", "stop_time", "deposition_time",
+                "rest_time", "moving_fraction"):
+        if var not in ds:
+            continue
         d = runout_distribution(ds, var)
         if d.get("n"):
             lines.append(f"  {var} [{d['units']}]: median {d['median']:.4g}, 5-95 % {d['q05']:.4g} .. {d['q95']:.4g}"
                          f", mean {d['mean']:.4g} +/- {d['sd']:.4g}")
+    lines += _stopping(ds)
     if ds.attrs.get("design") == "saltelli" and np.all(st == 1):
         try:
             for n, v in sobol_indices(ds).items():
@@ -158,6 +162,26 @@ def summary(ds: xr.Dataset) -> str:
     lines.append("  maps: " + (", ".join(maps) if maps else "none") + "; variables: " +
                  ", ".join(sorted(v for v in ds.data_vars if ds[v].dims == ("member",))))
     return "\n".join(lines)
+
+
+def _stopping(ds: xr.Dataset) -> list[str]:
+    """How the successful members ended: how many formed their deposit, how many came wholly to rest, and the
+    stop rules that ended them."""
+    done = successful(ds)
+    n = done.sizes["member"]
+    if n == 0:
+        return []
+    out = []
+    if "deposition_time" in done and "rest_time" in done:
+        formed = int(np.isfinite(done["deposition_time"].values).sum())
+        rested = int(np.isfinite(done["rest_time"].values).sum())
+        out.append(f"  deposit formed in {formed} of {n} members; all motion ceased in {rested} of {n}")
+    if "stop_rule" in done:
+        names = dict(zip(done["stop_rule"].attrs.get("flag_values", []),
+                         str(done["stop_rule"].attrs.get("flag_meanings", "")).split()))
+        codes, counts = np.unique(done["stop_rule"].values, return_counts=True)
+        out.append("  stopped by: " + ", ".join(f"{names.get(int(c), c)} {k}" for c, k in zip(codes, counts)))
+    return out
 
 
 # ---- the members as a pandas table, and one cell of the maps
@@ -192,8 +216,8 @@ def _parameters(ds: xr.Dataset) -> tuple[list[str], dict[str, float]]:
 
 # the results first, then the run's own figures; anything else a store holds after them, by name
 ORDER = ("runout", "travel_angle", "deposit_area", "volume", "max_thickness", "length", "width", "centroid_x",
-         "centroid_y", "stop_time", "stop_rule", "mass_error", "volume_outflow", "wall_time", "steps",
-         "cell_updates")
+         "centroid_y", "stop_time", "stop_rule", "deposition_time", "rest_time", "moving_fraction", "mass_error",
+         "volume_outflow", "wall_time", "steps", "cell_updates")
 
 
 def _scalars(ds: xr.Dataset) -> list[str]:

@@ -303,14 +303,15 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
                         vw = P[j, PV, i - 1]
                     my = transverse_shear(my, dt, sin_phi_int, kap[j, i], h,
                                           abs(pe - pw) / (fx[DIST, j, i] + fx[DIST, j, i + 1]), ve - vw, band)
+                # the reaction of walls and held faces first: friction resists only what they leave
+                mx, my = no_penetration(mx, my, F[j, FC, i], F[j, FC, i + 1], G[j, FC, i] if do_y else 0.0,
+                                        G[j + 1, FC, i] if do_y else 0.0)
                 m = math.sqrt(mx * mx + my * my)
                 load = aux[GZ, j, i]
                 if curvature:
                     load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], mx / h, my / h)
                 res = basal_coulomb(lm, load, h, tanphi)
                 mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, h) if visc > 0.0 else 0.0)
-                mx, my = no_penetration(mx, my, F[j, FC, i], F[j, FC, i + 1], G[j, FC, i] if do_y else 0.0,
-                                        G[j + 1, FC, i] if do_y else 0.0)
             qn[H, j, i] = h
             qn[HU, j, i] = mx
             qn[HV, j, i] = my

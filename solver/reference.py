@@ -267,6 +267,12 @@ def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int
         shear = np.abs(_neighbour(v0, inside, v0, 1, 1) - _neighbour(v0, inside, v0, 1, -1))
         my = np.where(wet & (shear > band), resist(my, dt * sfac * grad), my)
 
+    # the reaction of walls and held faces first, so that friction resists only what they leave
+    closed_w, closed_e = F[4][:, :-1] != 0.0, F[4][:, 1:] != 0.0
+    mx = np.where(((mx > 0.0) & closed_e) | ((mx < 0.0) & closed_w), 0.0, mx)
+    if do_y:
+        closed_s, closed_n = G[4][:-1] != 0.0, G[4][1:] != 0.0
+        my = np.where(((my > 0.0) & closed_n) | ((my < 0.0) & closed_s), 0.0, my)
     m = np.hypot(mx, my)
     hs = np.where(wet, h, 1.0)
     load = aux[GZ]
@@ -278,11 +284,6 @@ def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int
         r = np.where((m > 0.0) & (mnew > 0.0), mnew / np.where(m > 0.0, m, 1.0), 0.0)
     mx = np.where(wet & (m > 0.0), mx * r, 0.0)
     my = np.where(wet & (m > 0.0), my * r, 0.0)
-    closed_w, closed_e = F[4][:, :-1] != 0.0, F[4][:, 1:] != 0.0
-    mx = np.where(((mx > 0.0) & closed_e) | ((mx < 0.0) & closed_w), 0.0, mx)
-    if do_y:
-        closed_s, closed_n = G[4][:-1] != 0.0, G[4][1:] != 0.0
-        my = np.where(((my > 0.0) & closed_n) | ((my < 0.0) & closed_s), 0.0, my)
     return mx, my
 
 

@@ -397,6 +397,12 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
             vw = R[_u(r0 + R_V * W + w)] if fW else vc
             my = transverse_shear(my, dt, sin_phi_int, k, h, abs(pe - pw) * St[_u(sb + S_IDX * W + c)],
                                   ve - vw, band)
+        # the reaction of walls and held faces first: friction resists only what they leave
+        if do_y:
+            mx, my = no_penetration(mx, my, Y[_u(FC * W + w)], Y[_u(FC * W + c)], G[_u(gS + FC * W + c)],
+                                    G[_u(gN + FC * W + c)])
+        else:
+            mx, my = no_penetration(mx, my, Y[_u(FC * W + w)], Y[_u(FC * W + c)], 0.0, 0.0)
         m = math.sqrt(mx * mx + my * my)
         hh = h if h > h_dry else 1.0
         load = St[_u(sb + S_GZ * W + c)]
@@ -404,11 +410,6 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
             load = centripetal_load(load, St[_u(sb + S_CXX * W + c)], St[_u(sb + S_CYY * W + c)], mx / hh, my / hh)
         res = basal_coulomb(lm, load, h, tanphi)
         mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, hh) if visc > 0.0 else 0.0)
-        if do_y:
-            mx, my = no_penetration(mx, my, Y[_u(FC * W + w)], Y[_u(FC * W + c)], G[_u(gS + FC * W + c)],
-                                    G[_u(gN + FC * W + c)])
-        else:
-            mx, my = no_penetration(mx, my, Y[_u(FC * W + w)], Y[_u(FC * W + c)], 0.0, 0.0)
         wet = h > h_dry
         wall = R[_u(r0 + R_WALL * W + c)] != 0.0
         O[_u(c)] = hs if wall else h

@@ -18,11 +18,11 @@ Flux balance (sec. 2)
 
 Sources (sec. 4), applied after the conservative update as one fractional step
     :func:`gravity_along_bed` ``g_x h``; then the resistances, each an impulse that slows the flow and never
-    reverses it: :func:`transverse_shear` ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)``,
-    :func:`basal_coulomb` ``(1-lambda) (g_z + a_n) h tan(phi_bed)`` with the centripetal load
-    :func:`centripetal_load` ``a_n = max(0, C_xx u^2 + C_yy v^2)``, the pore-fluid drag
-    :func:`pore_fluid_drag` ``2 v_f mu |v| / (rho h)``, brought together by :func:`stopping_impulse`; last
-    :func:`no_penetration` at faces that carry no mass.
+    reverses it: :func:`transverse_shear` ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)``; the reaction of the
+    faces that carry no mass, :func:`no_penetration`; then :func:`basal_coulomb`
+    ``(1-lambda) (g_z + a_n) h tan(phi_bed)`` with the centripetal load
+    :func:`centripetal_load` ``a_n = max(0, C_xx u^2 + C_yy v^2)`` and the pore-fluid drag
+    :func:`pore_fluid_drag` ``2 v_f mu |v| / (rho h)``, brought together by :func:`stopping_impulse`.
 
 A term a scene does not need is not called: the loops test ``curvature``, ``transverse``, ``visc > 0`` (a
 run-wide constant, so the branch costs nothing per cell).
@@ -156,7 +156,12 @@ def no_penetration(mx, my, closed_w, closed_e, closed_s, closed_n):
     Such a face is a rigid contact: it supplies whatever normal reaction keeps the material from entering it.
     Without this a cell pressed against a wall or against held resting material on a slope steeper than phi_bed
     keeps a velocity into the face, of order ``(g_x - mu g_z) dx / c``, at which the mirror state's impact pressure
-    balances the excess of gravity over friction: no mass moves, but the cell never comes to rest."""
+    balances the excess of gravity over friction: no mass moves, but the cell never comes to rest.
+
+    It comes before the basal friction: a wall's reaction is a constraint, and Coulomb friction resists only the
+    drive the contact leaves.  Applied after, friction would be spent along the push into the wall, and a cell held
+    against a barrier on a slope steeper than phi_bed would slide sideways under any lateral pressure gradient,
+    however small (the reservoir beside the slot of the narrow-gate flume drained that way)."""
     mx = 0.0 if (mx > 0.0 and closed_e != 0.0) or (mx < 0.0 and closed_w != 0.0) else mx
     my = 0.0 if (my > 0.0 and closed_n != 0.0) or (my < 0.0 and closed_s != 0.0) else my
     return mx, my

@@ -4,8 +4,10 @@ Every number is a measured value of Table 1 or a geometric fact of the flumes; n
 Geometry notes (from the verification notes and the public D-Claw set-up of the USGS flume):
 
 * Small flume: 31.4 deg Formica plane, a 10 cm radius bend centred on the break at x = 100 cm, horizontal runout,
-  20 cm between vertical walls; 290 cm^3 of sand behind a vertical gate at x = 62.5 cm, graded level: a wedge
-  3.59 cm deep (bed-normal) at the gate and 8.1 cm long on the bed.  Wide gate: the whole width opens.  Narrow
+  20 cm between vertical walls; 290 cm^3 of sand behind a vertical gate whose foot is at x = 62.5 cm, graded
+  level.  In bed coordinates the gravitationally vertical gate leans upslope: the sand is a triangle with zero
+  depth at the gate foot, its bed-normal apex 3.59 cm deep at 62.5 - 3.59 tan(31.4) = 60.3 cm, and its level top
+  reaching the bed 8.1 cm upslope of the foot (centroid 59.1 cm).  Wide gate: the whole width opens.  Narrow
   gate: a 4 cm slot in the centre of a barrier that stays in place.  Paper grid 0.5 cm.
 * USGS flume: 2 m wide concrete chute, 31 deg from the gate (x = 0) to x = 78 m, a 10 m radius bend to 2.5 deg
   ending at 82.97 m, then the 2.5 deg runout.  Side walls end at 82.5 m (1994, unconfined) or 89.9 m (1995,
@@ -75,17 +77,26 @@ def _cells(length: float, dx: float) -> int:
 SAND_GATE = 0.625                  # m, bed x of the sand flume's gate line
 
 
+def sand_wedge(x: np.ndarray, slope: float = 31.4, depth: float = 0.0359, length: float = 0.081) -> np.ndarray:
+    """Bed-normal depth of sand graded level behind a gravitationally vertical gate whose foot is at SAND_GATE.
+
+    A vertical face on a bed inclined at `slope` runs upslope in bed coordinates: depth (gate - x) / tan(slope)
+    from the foot up to the apex, `depth` deep at gate - depth tan(slope); the level top falls from there to the
+    bed at gate - length.  Same area as the wedge with its apex at the gate, centroid depth tan(slope) / 3 upslope.
+    """
+    apex = SAND_GATE - depth * math.tan(math.radians(slope))
+    return np.interp(x, (SAND_GATE - length, apex, SAND_GATE), (0.0, depth, 0.0), left=0.0, right=0.0)
+
+
 def sand_scene(dx: float, narrow: bool) -> Scene:
     x0, x1, width = 0.50, 1.40, 0.20
     t = Terrain.profile((31.4, 0.0), breaks=(1.0,), radii=(0.1,), nx=_cells(x1 - x0, dx), ny=_cells(width, dx),
                         dx=dx, x_min=x0)
-    gate, depth, length = SAND_GATE, 0.0359, 0.081
-    wedge = np.clip(depth * (t.x - (gate - length)) / length, 0.0, None) * (t.x < gate)
-    h0 = np.broadcast_to(wedge, t.shape).copy()
+    h0 = np.broadcast_to(sand_wedge(t.x), t.shape).copy()
     walls = None
     if narrow:
         walls = np.zeros(t.shape, bool)
-        i = int(np.searchsorted(t.x, gate))           # first cell downslope of the gate line
+        i = int(np.searchsorted(t.x, SAND_GATE))      # first cell downslope of the gate line
         walls[:, i] = True
         walls[np.abs(t.y) < 0.02, i] = False           # the 4 cm slot
     return Scene(t, h0, walls=walls, boundary={"x_hi": "open"})

@@ -10,7 +10,7 @@ import numpy as np
 
 from solver import Material, PorePressure, Scene, Terrain
 
-SAND = Material(phi_bed=29.0, phi_int=40.0, rho=1600.0)   # Denlinger & Iverson (2001), Table 1
+from .experiments import SAND, sand_wedge
 
 
 def collapse_scene(dx: float) -> Scene:
@@ -26,11 +26,7 @@ def slope_scene(dx: float) -> Scene:
     """Sand wedge behind a gate on a 31.4 deg plane that bends into a horizontal runout (1-D flume section)."""
     nx = int(round(1.6 / dx))
     t = Terrain.profile((31.4, 0.0), breaks=(1.0,), radii=(0.1,), nx=nx, dx=dx)
-    gate = 0.625
-    # level-topped wedge against a vertical gate: bed-normal depth 3.59 cm at the gate, 8.1 cm long on the bed
-    h0 = np.clip(0.0359 * (t.x - (gate - 0.081)) / 0.081, 0.0, None)
-    h0 = np.where(t.x < gate, h0, 0.0)
-    return Scene(t, h0[None, :])
+    return Scene(t, sand_wedge(t.x)[None, :])      # the flume's release (studies.experiments.sand_wedge)
 
 
 @dataclass(frozen=True)

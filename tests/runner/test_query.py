@@ -32,7 +32,7 @@ def test_table_has_a_row_per_member_with_every_parameter_and_result(sand_store, 
     for v in ds.data_vars:
         if ds[v].dims == ("member",) and v not in ("status", "member_hash", "stop_rule"):
             np.testing.assert_array_equal(t[v].values, ds[v].values, err_msg=v)
-    assert set(t.stop_rule[t.status == "done"]) <= {"t_end", "at_rest", "kinetic_energy"}
+    assert set(t.stop_rule[t.status == "done"]) <= {"t_end", "at_rest", "kinetic_energy", "deposited"}
     # varied parameters from the coordinates, the others from the scene and the study file
     np.testing.assert_array_equal(t.phi_bed.values, ds.phi_bed.values)
     assert (t.dx == 0.01).all() and (t.rho > 1000).all() and (t.order == 1).all() and (t.volume_scale == 1).all()
@@ -128,6 +128,21 @@ def test_open_to_a_bad_path_exits_2(sand_store, tmp_path, capsys, flag):
     assert "must name a file" in capsys.readouterr().err
     assert main(["open", str(tmp_path / "none.zarr"), "--csv", str(tmp_path / "t.csv")]) == 2
     assert "not a runout results store" in capsys.readouterr().err
+
+
+def test_open_reports_how_the_members_stopped(sand_store, ds, capsys):
+    assert main(["open", str(sand_store)]) == 0
+    out = capsys.readouterr().out
+    t = ensemble.table(ds)
+    done = t[t.status == "done"]
+    formed, rested = int(done.deposition_time.notna().sum()), int(done.rest_time.notna().sum())
+    assert f"deposit formed in {formed} of {len(done)} members; all motion ceased in {rested} of {len(done)}" in out
+    counts = done.stop_rule.value_counts()
+    line = next(s for s in out.splitlines() if s.startswith("  stopped by: "))
+    assert sorted(line[len("  stopped by: "):].split(", ")) == sorted(f"{k} {v}" for k, v in counts.items() if v)
+    for var in ("deposition_time", "moving_fraction"):
+        if done[var].notna().any():
+            assert f"  {var} [{ds[var].attrs['units']}]: median {done[var].median():.4g}" in out
 
 
 def test_open_lists_failed_members_with_one_line_reasons(sand_store, capsys, tmp_path):
