@@ -12,11 +12,17 @@ The static hold (``physics.md`` sec. 6, extended here to every face that touches
     no more than the Coulomb resistance can take (:func:`solver.riemann.face_is_held`, the balance of the column
     between the two cell centres):
 
-    * both cells at rest (``HELD_BOTH``): no flux; each side feels its own pressure (the face is a wall for both);
+    * both cells at rest (``HELD_BOTH``): no mass crosses; both feel the mean of their pressures (:func:`held_flux`);
     * one cell at rest and wet, the other moving, and HLLC would carry mass *out of* the resting cell
       (``HELD_LEFT`` / ``HELD_RIGHT``, the resting side): the face is a wall for the moving side (the mirror
-      state, so that a film running into a deposit is stopped against it and accretes) and the resting side feels
-      its own pressure.  Mass flowing *into* resting material is never held back.
+      state, so that a film running into a deposit is stopped against it and accretes) and both sides feel that
+      wall stress.  Mass flowing *into* resting material is never held back;
+    * a moving cell next to dry bed whose velocity does not point at the face, where HLLC would still send mass
+      across (the rarefaction fan of a dry front, ``u_n - 2c < 0``) but the pressure push ``kappa g_z h / dist``
+      does not exceed the gravity against it: the margin of a flow cannot climb a slope its own weight holds it
+      below.  Friction is not counted here: a sliding cell spends it along its velocity.  Without this a rear
+      margin fed from the side of a passing flow climbed 2-3 cells up a 31.4 deg slope, where the exact fan
+      travels ``2 kappa h cos(theta) / (sin(theta) + mu cos(theta))``, a few millimetres.
 
     This is the discrete analogue of the hydrostatic reconstruction of Audusse et al. (2004) with a Coulomb
     threshold (Mangeney-Castelnau et al. 2003; D-Claw decides the same inside its Riemann solver, George &
@@ -106,6 +112,11 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
             if restR and hR > h_dry and fh < 0.0 and -drive <= resist:
                 hold = HELD_RIGHT
             elif restL and hL > h_dry and fh > 0.0 and drive <= resist:
+                hold = HELD_LEFT
+            # a moving margin on dry bed that neither its velocity nor its pressure and gravity carry forward
+            elif restR and hR <= h_dry and fh > 0.0 and unL <= 0.0 and drive <= 0.0:
+                hold = HELD_RIGHT
+            elif restL and hL <= h_dry and fh < 0.0 and unR >= 0.0 and -drive <= 0.0:
                 hold = HELD_LEFT
             if hold != NOT_HELD:
                 fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)

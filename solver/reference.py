@@ -193,6 +193,9 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
         one = both & (L["rest"] != R["rest"])
         held_left = one & L["rest"] & (L["h"] > h_dry) & (fh > 0.0) & (drive <= resist)
         held_right = one & R["rest"] & (R["h"] > h_dry) & (fh < 0.0) & (-drive <= resist)
+        # a moving cell's margin on dry bed that neither its velocity nor its pressure and gravity carry forward
+        held_right |= one & R["rest"] & (R["h"] <= h_dry) & (fh > 0.0) & (L["un"] <= 0.0) & (drive <= 0.0)
+        held_left |= one & L["rest"] & (L["h"] <= h_dry) & (fh < 0.0) & (R["un"] >= 0.0) & (-drive <= 0.0)
         held = np.where(held_both, HELD_BOTH, np.where(held_left, HELD_LEFT,
                                                        np.where(held_right, HELD_RIGHT, NOT_HELD)))
     PL, PR = 0.5 * L["kg"] * L["h"] ** 2, 0.5 * R["kg"] * R["h"] ** 2

@@ -259,9 +259,11 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, n, h_dry, Y)
         # and where the flux would drain a wet resting cell
         restL = uL == 0.0 and vL == 0.0
         restR = uR == 0.0 and vR == 0.0
+        # and where a moving margin would spill onto dry bed against its velocity
         ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) and not (
             (restL and restR) or (restL and fh > 0.0 and R[_u(rl + R_H * W + a)] > h_dry)
-            or (restR and fh < 0.0 and R[_u(rr + R_H * W + b)] > h_dry))
+            or (restR and fh < 0.0 and R[_u(rr + R_H * W + b)] > h_dry)
+            or (restR and fh > 0.0 and uL <= 0.0) or (restL and fh < 0.0 and uR >= 0.0))
         wgt = St[_u(sbR + lenf + b)] * max(St[_u(sbL + S_INVA * W + a)], St[_u(sbR + S_INVA * W + b)])
         Y[_u(FS * W + a)] = sp * wgt if ordinary else 0.0
         Y[_u(FX * W + a)] = 0.0 if ordinary else 1.0

@@ -66,3 +66,30 @@ def test_a_wedge_resting_on_a_slope_steeper_than_phi_bed_stays_bit_for_bit():
     np.testing.assert_array_equal(r.depth, sc.depth)
     assert np.all(r.u == 0.0)
     assert simulate(sc, mat, 2.0).stop_reason == "at_rest"
+
+
+def test_a_resting_wedge_beside_a_passing_flow_does_not_creep_upslope():
+    """The wedge of the test above, in one half of a 20 cm flume; a 3 mm layer released upslope in the other half,
+    behind a divider that ends at the wedge's rear margin, flows past its side and out.  Every velocity points
+    down or across the slope, so no sand may appear upslope of the rear margin in the wedge's half (before the
+    hold covered faces between moving and resting cells, the flux carried it there), and mass is conserved to
+    round-off."""
+    dx, nx, ny = 0.01, 60, 20
+    t = Terrain.plane(31.4, nx=nx, dx=dx, ny=ny)
+    X = np.broadcast_to(t.x, t.shape)
+    lane_a = np.arange(ny)[:, None] < ny // 2
+    foot, rear = 0.50, 0.40
+    wedge = np.clip(0.15 * (X - rear), 0.0, None) * (X < foot) * lane_a
+    walls = lane_a & (X > foot) & (X < foot + dx)
+    walls |= (np.arange(ny)[:, None] == ny // 2) & (X < rear)                  # the divider
+    layer = np.where(~lane_a & ~walls & (X > 0.05) & (X < 0.25), 0.003, 0.0)
+    sc = Scene(t, wedge + layer, walls=walls, boundary={"x_hi": "open"})
+    times = tuple(np.arange(0.1, 2.0, 0.1))
+    r = simulate(sc, Material(phi_bed=29.0, phi_int=40.0), 2.0, stop_at_rest=False, save_times=times)
+    upslope = lane_a & (X < rear)
+    assert r.snapshots.shape[0] == len(times)
+    for snap in r.snapshots:
+        assert np.all(snap[upslope] == 0.0)
+    assert np.all(r.depth[upslope] == 0.0)
+    assert r.mass_outflow > 0.5 * r.mass_initial * layer.sum() / (wedge + layer).sum()   # the layer did pass
+    assert r.mass_error < 1e-12
