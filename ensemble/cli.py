@@ -49,6 +49,9 @@ def _scene(args) -> int:
     return 0
 
 
+EXIT_FAILED_MEMBERS = 3         # runout run: the run finished, and the store holds failed members
+
+
 def _run(args) -> int:
     from .runner import run_study
     from .study import load_study
@@ -68,6 +71,13 @@ def _run(args) -> int:
           f"{rep.members_per_minute:.1f} members/min, {100 * rep.overhead_fraction:.1f} % of worker time "
           f"outside the solver ({100 * rep.idle_fraction:.1f} % outside any task: scheduling, writes, idle tail)")
     print(f"results: {args.out}  (runout open {args.out}; xarray.open_zarr({str(args.out)!r}))")
+    from .store import open_status
+    status = open_status(args.out)[1]
+    failed = int((status == 2).sum())
+    if failed:
+        print(f"runout: {failed} of {status.size} members failed (runout open {args.out} lists them with their "
+              f"reasons; runout run ... --retry-failed runs them again)", file=sys.stderr)
+        return EXIT_FAILED_MEMBERS
     return 0
 
 
@@ -169,7 +179,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--dx", type=float, default=None, help="cell size (m)")
     s.add_argument("--t-end", type=float, default=None, help="end time (s)")
     s.set_defaults(func=_scene)
-    r = sub.add_parser("run", help="run (or resume) an ensemble study into a zarr store")
+    r = sub.add_parser("run", help="run (or resume) an ensemble study into a zarr store",
+                       epilog="exit status: 0 every member done; 2 bad input (nothing run or changed); 3 the run "
+                              "finished and the store holds failed members; 130 interrupted")
     r.add_argument("study", help="study file (TOML)")
     r.add_argument("--out", required=True, help="results store (RESULTS.zarr)")
     r.add_argument("--workers", type=int, default=None, help="local workers (default: all cores)")

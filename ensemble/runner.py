@@ -15,6 +15,7 @@ import signal
 import sys
 import threading
 import time
+from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -219,9 +220,24 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
     table, rows, hashes, todo_limit = plan(study, limit)
     template_scene = member_scene(study, rows[0])
     if fresh and out.exists():
+        store.StoreLock(out).check()         # never delete a store another run is writing
         shutil.rmtree(out)
     if not out.exists():
         store.create(out, study, table, hashes, template_scene)
+    with store.StoreLock(out):
+        return _run_locked(study, out, workers, scheduler, retry_failed, batch, progress, table, rows, hashes,
+                           todo_limit)
+
+
+# A member whose task died with its worker (killed by the OS for memory, a crash in compiled code, or a
+# neighbour's doing) becomes a suspect: suspects are submitted again one at a time, never two together, up to
+# this many times, before the member is stored as failed with the reason.  An innocent member that shared a
+# worker with a killer is then computed, and the killer fails after WORKER_DEATH_RETRIES + 1 tries.
+WORKER_DEATH_RETRIES = 2
+
+
+def _run_locked(study, out, workers, scheduler, retry_failed, batch, progress, table, rows, hashes,
+                todo_limit) -> RunReport:
     attrs, status, stored_hash = store.open_status(out)
     if attrs.get("study_digest") != store.study_digest(study) or status.size != len(rows):
         raise ValueError(f"--out {out}: this store was written by a different study or design "
@@ -267,16 +283,19 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
             client.run(_warm_up_worker, study, nominal, orders)     # each worker loads the kernels numba cached
         client.run(_ignore_sigint)
         batches = [[(i, rows[i], int(hashes[i])) for i in todo[k:k + batch]] for k in range(0, len(todo), batch)]
-        study_f = client.scatter(study, broadcast=True) if batches else None
         t0 = time.perf_counter()        # steady state: from the first submission to the last write
         it = iter(batches)
         ac = as_completed()
         batch_of = {}
+        deaths, suspects, suspect_key = {}, deque(), [None]
 
         def submit(b):
-            fut = client.submit(run_members, study_f, b, pure=False)
+            # the study travels with each task (a few kB), not scattered once: data scattered to one worker dies
+            # with it, and every task queued after would fail with "lost dependencies"
+            fut = client.submit(run_members, study, b, pure=False)
             batch_of[fut.key] = b
             ac.add(fut)
+            return fut.key
 
         for b in [next(it) for _ in range(min(2 * nw, len(batches)))]:
             submit(b)
@@ -284,15 +303,27 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         if progress:
             bar = progress_bar(len(todo))
         for fut in ac:
+            b = batch_of.pop(fut.key, None)
+            if fut.key == suspect_key[0]:
+                suspect_key[0] = None
             try:
                 results = fut.result()
             except Exception as exc:     # the task itself died (a worker killed by the OS, KilledWorker, ...)
-                results = [failed_member(i, h, f"{type(exc).__name__}: {exc}") for i, _, h in batch_of[fut.key]]
-            batch_of.pop(fut.key, None)
+                results = []
+                for m in b:
+                    deaths[m[0]] = deaths.get(m[0], 0) + 1
+                    if deaths[m[0]] <= WORKER_DEATH_RETRIES:
+                        suspects.append(m)
+                    else:
+                        results.append(failed_member(m[0], m[2], f"{type(exc).__name__}: {exc} (its task died "
+                                                     f"{deaths[m[0]]} times, the last {WORKER_DEATH_RETRIES} "
+                                                     f"with no other suspect running)"))
             fut.release()
             nxt = next(it, None)
             if nxt is not None:
                 submit(nxt)
+            if suspects and suspect_key[0] is None:
+                suspect_key[0] = submit([suspects.popleft()])
             for ds1 in results:
                 i = int(ds1.member.values[0])
                 writer.write(ds1)

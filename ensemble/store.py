@@ -17,7 +17,10 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import platform
+import shutil
+import socket
 import warnings
 from datetime import datetime, timezone
 from importlib.metadata import PackageNotFoundError, version
@@ -37,6 +40,7 @@ warnings.filterwarnings("ignore", message=".*Consolidated metadata.*")
 
 FAILURES = "runout_failures.json"
 RUNS = "runout_runs.jsonl"
+LOCK = "runout_run.lock"        # held by the one runner writing into the store
 SCALAR_BLOCK = 256
 MARK = "runout_store"           # attribute that marks a runout results store
 FORMAT = 2                      # its value: the layout of this module (1: stores of runout 0.1, unmarked)
@@ -165,7 +169,95 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
     # scalars in blocks of SCALAR_BLOCK members: a per-member write rewrites one small block (the driver is the
     # only writer, so sharing a block is safe), and reading status for 1e5 members touches 400 chunks, not 1e5
     enc.update({v: {"chunks": (min(n, SCALAR_BLOCK),)} for v in ds.data_vars if ds[v].ndim == 1})
-    ds.to_zarr(path, mode="w-", compute=False, zarr_format=3, consolidated=True, encoding=enc)
+    # written under a hidden name and renamed when complete: a run killed here leaves no half-made store at
+    # ``path`` (which every later run would refuse), only a partial folder that the next create removes
+    path = Path(path)
+    for old in path.parent.glob(f".{path.name}.partial-*"):
+        if not _alive(old.name.rsplit("-", 1)[-1]):
+            shutil.rmtree(old, ignore_errors=True)
+    tmp = path.parent / f".{path.name}.partial-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    ds.to_zarr(tmp, mode="w-", compute=False, zarr_format=3, consolidated=True, encoding=enc)
+    try:
+        os.rename(tmp, path)
+    except OSError:                     # another run made the store meanwhile: its lock decides who writes
+        shutil.rmtree(tmp, ignore_errors=True)
+        if not is_store(path):
+            raise ValueError(f"cannot create the results store {path}: something else appeared there") from None
+
+
+def _alive(pid) -> bool:
+    """Whether process ``pid`` (an int or its decimal string) runs on this host."""
+    try:
+        pid = int(pid)
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (ValueError, OverflowError):
+        return False
+    except PermissionError:
+        return True
+    return pid > 0
+
+
+class StoreLock:
+    """The store's run lock: a file ``runout_run.lock`` in the store, made with O_EXCL, naming the host, pid and
+    start time of the runner that holds it.  A second runner refuses to write into a locked store (two runners
+    would each compute every pending member, 28-32 of 32 twice).  A lock whose holder has died on this host (a
+    killed run) is stale and taken over; a lock held from another host cannot be checked and is refused with the
+    path to remove if that run is known to be over.  Used as a context manager."""
+
+    def __init__(self, path: Path):
+        self.file = Path(path) / LOCK
+        self.held = False
+
+    def holder(self) -> dict | None:
+        try:
+            return json.loads(self.file.read_text())
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError):
+            return {}
+
+    def acquire(self) -> None:
+        me = dict(host=socket.gethostname(), pid=os.getpid(),
+                  started=datetime.now(timezone.utc).isoformat(timespec="seconds"))
+        for _ in range(3):
+            try:
+                fd = os.open(self.file, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                h = self.holder()
+                if h is None:
+                    continue                        # released meanwhile: try again
+                if h.get("host") == me["host"] and not _alive(h.get("pid", -1)):
+                    self.file.unlink(missing_ok=True)       # stale: its runner was killed
+                    continue
+                where = f"pid {h.get('pid')} on {h.get('host')}" if h else "a runner whose lock file is unreadable"
+                raise ValueError(f"{self.file.parent} is being written by another run ({where}, since "
+                                 f"{h.get('started', '?')}); wait for it to finish, or, if that run is over, "
+                                 f"remove {self.file}") from None
+            with os.fdopen(fd, "w") as fh:
+                json.dump(me, fh)
+            self.held = True
+            return
+        raise ValueError(f"cannot take the run lock {self.file}: it keeps changing hands")
+
+    def check(self) -> None:
+        """Refuse (as acquire would) if another live runner holds the lock, without taking it."""
+        self.acquire()
+        self.release()
+
+    def release(self) -> None:
+        if self.held:
+            self.file.unlink(missing_ok=True)
+            self.held = False
+
+    def __enter__(self):
+        self.acquire()
+        return self
+
+    def __exit__(self, *exc):
+        self.release()
 
 
 def open_status(path: Path):

@@ -165,8 +165,9 @@ def test_a_store_of_another_study_is_left_untouched(mini_study, tmp_path):
 
 
 def test_a_worker_that_dies_is_recorded_and_the_run_goes_on(mini_study, tmp_path, monkeypatch):
-    """A task that kills its worker process (as an out-of-memory kill would) ends as failed members with the
-    reason, after dask's retries; the other members are stored."""
+    """A member that kills its worker process every time (as an out-of-memory kill would) ends as failed with the
+    reason, after the runner's retries; every other member, including any that shared the dying worker, is
+    computed and stored."""
     import dask
     import distributed  # noqa: F401  (loads the distributed config section)
     from ensemble import runner
@@ -184,17 +185,14 @@ def test_a_worker_that_dies_is_recorded_and_the_run_goes_on(mini_study, tmp_path
         rep = run_study(load_study(mini_study()), out, workers=2, progress=False)
     status = xr.open_zarr(out)["status"].values
     reasons = store.failures(out)
-    assert status[2] == 2 and "KilledWorker" in reasons[2]
-    # a task queued on the dying worker is lost with it (dask's rule), the others are stored
-    for i in np.flatnonzero(status == 2):
-        assert "KilledWorker" in reasons[int(i)]
-    assert np.sum(status == 1) >= 3 and rep.failed == np.sum(status == 2)
+    assert status[2] == 2 and "KilledWorker" in reasons[2] and "3 times" in reasons[2]
+    assert np.flatnonzero(status != 1).tolist() == [2] and rep.failed == 1 and rep.done == 5
     # failed members are kept until asked for again; with the cause gone they complete
     monkeypatch.setattr(runner, "run_members", real)
     again = run_study(load_study(mini_study()), out, workers=2, progress=False)
     assert again.computed == []
     retry = run_study(load_study(mini_study()), out, workers=2, progress=False, retry_failed=True)
-    assert sorted(retry.computed) == sorted(np.flatnonzero(status == 2).tolist())
+    assert retry.computed == [2]
     assert np.all(xr.open_zarr(out)["status"].values == 1)
 
 

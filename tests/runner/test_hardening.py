@@ -1,0 +1,101 @@
+"""Faults of the runner that once lost work or did it twice: a kill while the store is created, two runners on
+one store, --fresh on a store in use, and a run whose members failed exiting as if all was well."""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from ensemble import store
+from ensemble.runner import run_study
+from ensemble.study import load_study
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _env():
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")
+    return env
+
+
+def _cli(*args, cwd):
+    return subprocess.run([sys.executable, "-m", "ensemble.cli", *map(str, args)], env=_env(), cwd=cwd,
+                          capture_output=True, text=True)
+
+
+def _dead_pid() -> int:
+    p = subprocess.Popen([sys.executable, "-c", "pass"])
+    p.wait()
+    return p.pid
+
+
+def test_a_kill_while_the_store_is_created_leaves_no_store_and_the_next_run_completes(mini_study, tmp_path):
+    """The template is written under a hidden name and renamed: a kill -9 in the middle of writing it (here,
+    after the arrays' metadata and before the consolidated metadata) leaves nothing at --out."""
+    p = mini_study()
+    out = tmp_path / "r.zarr"
+    killer = textwrap.dedent(f"""
+        import os, signal, zarr
+        real = zarr.consolidate_metadata
+        def die(*a, **k):
+            os.kill(os.getpid(), signal.SIGKILL)
+        zarr.consolidate_metadata = die
+        import xarray.backends.zarr as xz
+        if hasattr(xz, "zarr"):
+            xz.zarr.consolidate_metadata = die
+        from ensemble.cli import main
+        main(["run", {str(p)!r}, "--out", {str(out)!r}, "--workers", "1"])
+    """)
+    r = subprocess.run([sys.executable, "-c", killer], env=_env(), cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == -signal.SIGKILL, r.stderr
+    partial = list(tmp_path.glob(".r.zarr.partial-*"))
+    assert not out.exists() and len(partial) == 1 and (partial[0] / "zarr.json").exists()
+    rep = run_study(load_study(p), out, workers=1, progress=False)
+    assert rep.done == 6 and np.all(xr.open_zarr(out)["status"].values == 1)
+    assert not list(tmp_path.glob(".r.zarr.partial-*")), "the dead run's partial template is removed"
+
+
+def test_a_second_runner_on_a_store_in_use_is_refused_and_a_stale_lock_is_taken_over(mini_study, tmp_path):
+    p = mini_study()
+    out = tmp_path / "r.zarr"
+    run_study(load_study(p), out, workers=1, progress=False, limit=2)
+    before = xr.open_zarr(out)["status"].values.copy()
+    with store.StoreLock(out):                  # a live runner (this process) holds the store
+        r = _cli("run", p, "--out", out, "--workers", "1", cwd=tmp_path)
+        assert r.returncode == 2 and "Traceback" not in r.stderr
+        assert f"being written by another run (pid {os.getpid()} on {socket.gethostname()}" in r.stderr
+        r = _cli("run", p, "--out", out, "--fresh", cwd=tmp_path)
+        assert r.returncode == 2 and "being written by another run" in r.stderr
+        np.testing.assert_array_equal(xr.open_zarr(out)["status"].values, before)
+    # a lock left by a runner that was killed on this host is stale: the next run takes it over
+    (out / store.LOCK).write_text(json.dumps(dict(host=socket.gethostname(), pid=_dead_pid(), started="then")))
+    rep = run_study(load_study(p), out, workers=1, progress=False)
+    assert rep.computed == [2, 3, 4, 5] and not (out / store.LOCK).exists()
+    # a lock from another host cannot be checked: refused, naming the file to remove
+    (out / store.LOCK).write_text(json.dumps(dict(host="elsewhere.example", pid=1, started="now")))
+    with pytest.raises(ValueError, match=r"pid 1 on elsewhere.example.*remove .*runout_run.lock"):
+        run_study(load_study(p), out, workers=1, progress=False)
+
+
+def test_a_run_with_failed_members_exits_3_with_a_summary_line(mini_study, tmp_path):
+    p = mini_study()
+    p.write_text(p.read_text().replace("phi_int = 40.0", "phi_int = 25.0"))   # phi_bed 20-30: some invalid
+    out = tmp_path / "r.zarr"
+    r = _cli("run", p, "--out", out, "--workers", "1", cwd=tmp_path)
+    status = xr.open_zarr(out)["status"].values
+    n_failed = int((status == 2).sum())
+    assert 0 < n_failed < status.size
+    assert r.returncode == 3 and "Traceback" not in r.stderr
+    assert f"{n_failed} of {status.size} members failed" in r.stderr and "--retry-failed" in r.stderr
+    # resuming does nothing new, and still says so
+    r = _cli("run", p, "--out", out, "--workers", "1", cwd=tmp_path)
+    assert r.returncode == 3 and "computed 0 members" in r.stdout
