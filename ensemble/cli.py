@@ -64,7 +64,8 @@ def _run(args) -> int:
     if args.batch < 1:
         raise ValueError(f"--batch must be >= 1, got {args.batch}")
     rep = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler, limit=args.members,
-                    retry_failed=args.retry_failed, batch=args.batch, fresh=args.fresh)
+                    retry_failed=args.retry_failed, batch=args.batch, fresh=args.fresh,
+                    accept_cost=args.accept_cost)
     print(f"{study.name}: computed {len(rep.computed)} members ({rep.done} done, {rep.failed} failed), "
           f"skipped {rep.skipped} already stored; {rep.wall:.1f} s wall on {rep.workers} workers "
           f"(+{rep.setup:.1f} s to prepare them), "
@@ -191,6 +192,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--retry-failed", action="store_true", help="run failed members again")
     r.add_argument("--fresh", action="store_true", help="replace an existing store (only a runout store is ever "
                    "deleted)")
+    r.add_argument("--accept-cost", action="store_true", help="run even where the estimated cells, time steps, "
+                   "memory or store size of the study exceed the limits (ensemble.cost)")
     r.set_defaults(func=_run)
     o = sub.add_parser("open", help="summarise a results store, list its failed members, write its members as a "
                        "table, or query one cell of its maps")

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import store
+from . import cost, store
 from .inputs import member_scene, warm_up_inputs
 from .params import member_hash, members, varied
 from .status import STATUS_DONE, STATUS_FAILED
@@ -212,12 +212,23 @@ def plan(study: Study, limit: int | None):
 
 def run_study(study: Study, out, workers: int | None = None, scheduler: str | None = None,
               limit: int | None = None, retry_failed: bool = False, batch: int = 1, progress: bool = True,
-              fresh: bool = False) -> RunReport:
+              fresh: bool = False, accept_cost: bool = False) -> RunReport:
+    """Run (or resume) the study's members into the store ``out``.  Refuses, before anything is written, an
+    ``out`` that is not a store of this study, a store another run is writing, and a study whose estimated cost
+    (:mod:`ensemble.cost`) exceeds a limit unless ``accept_cost``."""
     if not str(out).strip():
         raise ValueError(f"--out must name a results store (a new path, or a store to resume), got {str(out)!r}")
     out = Path(out)
     check_out(out, fresh)
+    n = int(members(study)["_n"])
+    if n > cost.MAX_MEMBERS and not accept_cost:
+        raise ValueError(f"design: {n:,} members exceed the limit of {cost.MAX_MEMBERS:,} for one store; split "
+                         f"the study, or pass --accept-cost to go on")
     table, rows, hashes, todo_limit = plan(study, limit)
+    over = cost.check(cost.estimate(study, n, rows), out)
+    if over and not accept_cost:
+        raise ValueError("the study is too costly to run as it is: " + "; ".join(over) +
+                         ". Pass --accept-cost to run it anyway")
     template_scene = member_scene(study, rows[0])
     if fresh and out.exists():
         store.StoreLock(out).check()         # never delete a store another run is writing

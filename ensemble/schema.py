@@ -73,7 +73,11 @@ class Numerics(_Strict):
     dx: float | None = _numeric(None, "m", 1e-5, 1e4, "cell size (default: the scene's own)")
     order: Literal[1, 2] = _numeric(1, "1", 1, 2, "order of the scheme", values=(1, 2))
     cfl: float = _numeric(0.8, "1", 0.0, 1.0, "Courant number", lo_open=True)
-    t_end: float = Field(default=60.0, gt=0, description="end time (s); a run ends earlier when the mass is at rest")
+    t_end: float = Field(default=60.0, gt=0, allow_inf_nan=False,
+                         description="end time (s); a run ends earlier when the mass is at rest")
+    wall_time_limit: float = Field(default=21600.0, gt=0, allow_inf_nan=False,
+                                   description="wall-clock seconds a member may run before it is stopped and "
+                                               "stored as failed")
 
     @field_validator("dx", "order", "cfl")
     @classmethod

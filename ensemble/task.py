@@ -63,7 +63,11 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         t = scene.terrain
         threshold = study.outputs.threshold or 1e-3 * float(scene.depth.max())
         r = simulate(scene, material, num["t_end"], order=num["order"], cfl=num["cfl"], pore_pressure=pp,
-                     gauges=study.outputs.gauges, deposit_threshold=threshold)
+                     gauges=study.outputs.gauges, deposit_threshold=threshold,
+                     max_wall_time=num["wall_time_limit"])
+        if r.stop_reason == "wall_time":
+            raise TimeoutError(f"numerics.wall_time_limit = {num['wall_time_limit']:g} s reached at t = "
+                               f"{r.time:.4g} s of t_end = {num['t_end']:g} s after {r.steps} steps")
         vol0 = scene.depth * t.cell_area
         release_x = float((vol0.sum(axis=0) * t.x).sum() / vol0.sum())
         s = deposit_summary(r, t, threshold, origin_x=release_x)
@@ -71,7 +75,7 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
             raise FloatingPointError("non-finite depth in the result")
     except Exception as exc:  # a failed member is data, not a lost exception
         reason = f"{type(exc).__name__}: {exc}"
-        if not isinstance(exc, (ValueError, FloatingPointError)):
+        if not isinstance(exc, (ValueError, FloatingPointError, TimeoutError)):
             reason += " | " + traceback.format_exc(limit=3).replace("\n", " ")
         return failed_member(index, member_hash, reason, time.perf_counter() - t0)
     wall = time.perf_counter() - t0

@@ -24,6 +24,18 @@ The static hold (``physics.md`` sec. 6, extended here to every face that touches
       margin fed from the side of a passing flow climbed 2-3 cells up a 31.4 deg slope, where the exact fan
       travels ``2 kappa h cos(theta) / (sin(theta) + mu cos(theta))``, a few millimetres.
 
+    Every held face between wet cells is a rigid contact for the step (``closed``): the cells beside it lose their
+    momentum into it (:func:`solver.sources.no_penetration`), so a resting cell held on every side by resting
+    material stays at rest.  Dry bed is no contact: a held face between a resting cell and a dry one stays open
+    to momentum, else a cell that a front has just wetted (at rest at the start of its first wet step) could
+    never be pushed on, and the front stalled (a sliding slab lost 3 % of its run).
+    Each face checks its own 1-D column balance between two cell centres, while the source step weighs the cell's
+    centred pressure gradient, x and y together, against the cell's own friction; without the contact a cell all
+    of whose faces held could still be set moving (by the vector sum of its x and y drives, up to sqrt(2) times
+    the friction on a diagonal, or by a deeper neighbour whose column friction is larger than its own), and a
+    resting axisymmetric sand deposit flickered at speeds below 1e-3 m/s for as long as it ran, so that no rest
+    rule ever fired.
+
     This is the discrete analogue of the hydrostatic reconstruction of Audusse et al. (2004) with a Coulomb
     threshold (Mangeney-Castelnau et al. 2003; D-Claw decides the same inside its Riemann solver, George &
     Iverson 2014): a state at rest that friction can hold is a fixed point of the scheme, bit for bit.
@@ -95,7 +107,10 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
             hold = NOT_HELD
         if hold != NOT_HELD:
             fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
-            return fh, fn, ft, fl, 0.0 if hold == HELD_BOTH else 1.0, s, hold
+            # a contact between resting wet cells is rigid; dry bed is no contact (a front cell at rest is
+            # pushed on by the flow behind it)
+            contact = hold != HELD_BOTH or (hL > h_dry and hR > h_dry)
+            return fh, fn, ft, fl, 1.0 if contact else 0.0, s, hold
         if second:
             dh = hR - hL
             du = unR - unL

@@ -211,10 +211,11 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
     fn = np.where(held == HELD_RIGHT, fwL, np.where(held == HELD_LEFT, fwR, np.where(is_held, 0.5 * (PL + PR), fn)))
     ft = np.where(is_held, 0.0, ft)
     fl = np.where(is_held, 0.0, fl)
-    # closed faces: walls, and faces where a moving cell presses on resting material that friction holds (an open
-    # edge lets out what moves towards it; a face between two resting cells opens as soon as one of them moves)
+    # closed faces: walls and held faces, rigid contacts for the step, except a held face with dry bed on one
+    # side (an open edge lets out what moves towards it)
     edge = (onlyL & open_hi & (idx == n - 1)) | (onlyR & open_lo & (idx == 0))
-    fc = np.where((held == HELD_LEFT) | (held == HELD_RIGHT) | ((onlyL | onlyR) & ~edge), 1.0, 0.0)
+    contact = is_held & ((held != HELD_BOTH) | ((L["h"] > h_dry) & (R["h"] > h_dry)))
+    fc = np.where(contact | ((onlyL | onlyR) & ~edge), 1.0, 0.0)
     s = np.where(held == HELD_RIGHT, np.maximum(s_held, swL),
                  np.where(held == HELD_LEFT, np.maximum(s_held, swR), np.where(is_held, s_held, s)))
     none = ~inL & ~inR

@@ -89,7 +89,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
              track_maxima: bool = True, arrival_depth: float | None = None, rest_ke_fraction: float = 1e-6,
              rest_duration: float = 0.5, max_steps: int = 50_000_000,
              pore_pressure: PorePressure | None = None, deposit_threshold: float | None = None,
-             deposit_ke_fraction: float = 1e-3, deposit_window: float | None = None) -> Result:
+             deposit_ke_fraction: float = 1e-3, deposit_window: float | None = None,
+             max_wall_time: float | None = None) -> Result:
     """Run one debris-flow simulation from release (t = 0) to ``t_end`` or until the mass stops.
 
     Parameters
@@ -118,6 +119,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     deposit_ke_fraction, deposit_window : the deposition rule: kinetic energy below this fraction of its peak and
         the footprint's limits unchanged to the cell for ``deposit_window`` s; default 50 cell crossings of the
         release's gravity wave, ``50 dx / sqrt(g_z h0_max)``.  See ``docs/deposition.md``.
+    max_wall_time : wall-clock seconds after which the run ends with ``stop_reason = "wall_time"`` (None: no limit).
     """
     t_end = float(t_end)
     _check("t_end", t_end, 0.0, math.inf, hi_open=True)
@@ -126,6 +128,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         raise ValueError(f"order must be 1 or 2, got {order!r}")
     _check("rest_ke_fraction", float(rest_ke_fraction), 0.0, 1.0, hi_open=True)
     _check("rest_duration", float(rest_duration), 0.0, math.inf, lo_open=False, hi_open=True)
+    if max_wall_time is not None:
+        _check("max_wall_time", float(max_wall_time), 0.0, math.inf, hi_open=True)
     _check("deposit_ke_fraction", float(deposit_ke_fraction), 0.0, 1.0, hi_open=True)
     save_times = np.sort(np.asarray(save_times, dtype=float).ravel())
     if save_times.size and (not np.all(np.isfinite(save_times)) or save_times[0] < 0.0):
@@ -184,6 +188,9 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         if steps >= max_steps:
             reason = "max_steps"
             break
+        if max_wall_time is not None and _time.perf_counter() - wall0 > max_wall_time:
+            reason = "wall_time"
+            break
         t_stop = min(snapshots.next_time(), t_end)
         dt, out_step = stepper.step(box, t_stop - t)
         cell_updates += stepper.stages * (box[1] - box[0]) * (box[3] - box[2])
@@ -220,6 +227,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         if box is None:
             reason = "no_mass"
     wall = _time.perf_counter() - wall0
+    if reason == "at_rest":
+        deposition.at_rest(last_moving)
 
     h = q[H].copy()
     with np.errstate(invalid="ignore", divide="ignore"):

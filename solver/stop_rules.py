@@ -17,6 +17,7 @@ STOP_REASONS = {
     "kinetic_energy": "kinetic energy below rest_ke_fraction of its peak for rest_duration",
     "no_mass": "no mass left on the grid",
     "max_steps": "reached max_steps",
+    "wall_time": "reached max_wall_time (wall-clock seconds)",
 }
 
 
@@ -99,3 +100,9 @@ class Deposition:
                 self.time = self.since
             return "deposited"
         return None
+
+    def at_rest(self, t_rest: float) -> None:
+        """All motion ceased at ``t_rest`` before the window closed: the footprint is final, and it was taken when
+        the current quiet window began (or at ``t_rest`` if none had begun)."""
+        if math.isnan(self.time):
+            self.time = self.since if self.since is not None else t_rest

@@ -21,13 +21,18 @@ from solver.deposit import deposit_summary, front_position
 from .experiments import EXPERIMENTS, Experiment
 
 
+def _when(t, otherwise: str) -> str:
+    """``t`` in seconds, or ``otherwise`` where it is missing or NaN."""
+    return otherwise if t is None or not np.isfinite(t) else f"at t = {t:.2f} s"
+
+
 def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, drained_snouts: bool = False,
-        k_strain: float = 0.0) -> Path:
+        k_strain: float | None = None) -> Path:
     """Simulate the nominal experiment and store the result arrays in ``out/result.npz``."""
     out.mkdir(parents=True, exist_ok=True)
     scene = exp.scene(dx)
     material = exp.material
-    if k_strain:
+    if k_strain is not None:
         from dataclasses import replace as _replace
         material = _replace(material, k_strain=k_strain)
     pp = exp.pore_pressure
@@ -46,7 +51,7 @@ def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, dra
                 version=__version__, wall_time_s=wall, solver_wall_time_s=r.wall_time, steps=r.steps,
                 cell_updates=r.cell_updates, stop_reason=r.stop_reason, stop_rule=r.stop_rule, time=r.time,
                 deposition_time=r.deposition_time, rest_time=r.rest_time, moving_fraction=r.moving_fraction,
-                drained_snouts=drained_snouts, k_strain=k_strain, summary=summary, settings=r.settings)
+                drained_snouts=drained_snouts, k_strain=material.k_strain, summary=summary, settings=r.settings)
     np.savez_compressed(
         out / "result.npz", x=t.x, y=t.y, z=t.z, depth=r.depth, u=r.u, v=r.v, max_depth=r.max_depth,
         max_speed=r.max_speed, arrival_time=r.arrival_time, walls=scene.walls, depth0=scene.depth,
@@ -55,6 +60,7 @@ def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, dra
         gauge_depth=r.gauge_depth if r.gauge_depth is not None else np.zeros((0, 0)),
         gauge_x=np.asarray(exp.gauges, float), lam=r.lam,
         lam_at_rest=r.lam_at_rest if r.lam_at_rest is not None else np.full(t.shape, np.nan),
+        history_time=r.history_time, history_moving=r.history_moving, history_ke=r.history_ke,
         meta=json.dumps(meta, default=float))
     return out / "result.npz"
 
@@ -79,6 +85,25 @@ def _isopach(ax, x, y, h, walls, interval, title, units_cm):
     ax.set_xlabel("x along the bed (%s)" % ("cm" if units_cm else "m"), fontsize=8)
     ax.set_ylabel("y (%s)" % ("cm" if units_cm else "m"), fontsize=8)
     return cs
+
+
+def _stopping_figure(plt, folder: Path, d, meta) -> None:
+    """``stopping.png``: the volume fraction moving and the kinetic energy over its peak against time, with the
+    deposition and rest times marked."""
+    th, mv, ke = d["history_time"], d["history_moving"], d["history_ke"]
+    fig, ax = plt.subplots(figsize=(7, 3.2), layout="constrained")
+    ax.semilogy(th, np.maximum(mv, 1e-6), label="volume fraction moving")
+    ax.semilogy(th, np.maximum(ke / max(float(ke.max()), 1e-300), 1e-6), label="kinetic energy / peak")
+    for key, style in (("deposition_time", "--"), ("rest_time", ":")):
+        tk = meta.get(key)
+        if tk is not None and np.isfinite(tk):
+            ax.axvline(tk, color="k", ls=style, lw=1, label=f"{key.replace('_', ' ')} {tk:.2f} s")
+    ax.set_ylim(1e-6, 1.5)
+    ax.set_xlabel("time since release (s)")
+    ax.set_title(f"{meta['name']}: how the flow stops ({meta['stop_reason']} at {meta['time']:.2f} s)")
+    ax.legend(fontsize=8)
+    fig.savefig(folder / "stopping.png", dpi=110)
+    plt.close(fig)
 
 
 def analyze(folder: Path) -> dict:
@@ -112,6 +137,8 @@ def analyze(folder: Path) -> dict:
     fig.colorbar(c, ax=axes[:, 0].tolist(), label="thickness (%s)" % ("mm" if sand else "cm"), shrink=0.5)
     fig.savefig(folder / "isopachs.png", dpi=110)
     plt.close(fig)
+    if "history_time" in d.files and d["history_time"].size:
+        _stopping_figure(plt, folder, d, meta)
 
     if not sand:
         lam = d["lam_at_rest"]
@@ -146,7 +173,10 @@ def analyze(folder: Path) -> dict:
              f"grid {len(y)} x {len(x)} cells of {dx * f:g} {unit}, order {meta['order']}, runout {__version__}",
              f"run time {meta['wall_time_s']:.1f} s wall on this machine ({meta['steps']} steps, "
              f"{meta['cell_updates'] / 1e6:.1f} M cell updates)",
-             f"stopped at t = {meta['time']:.2f} s by rule '{meta['stop_reason']}': {meta['stop_rule']}", "",
+             f"stopped at t = {meta['time']:.2f} s by rule '{meta['stop_reason']}': {meta['stop_rule']}",
+             f"deposit formed {_when(meta.get('deposition_time'), 'by no time (not by the end)')}; all motion "
+             f"ceased {_when(meta.get('rest_time'), 'by no time (still moving at the end)')}; volume fraction "
+             f"still moving at the end {meta.get('moving_fraction', float('nan')):.3f}", "",
              "front (distal x with thickness above %g %s) over time:" % (exp.threshold * f, unit)]
     step = max(1, len(fronts) // 16)
     lines += [f"  t = {tm:6.2f} s   x_front = {xf * f:8.2f} {unit}" for tm, xf in fronts[::step]]
@@ -188,8 +218,9 @@ def main(name: str, argv=None) -> None:
     ap.add_argument("--dx", type=float, default=None, help="cell size (m); default the paper's")
     ap.add_argument("--order", type=int, default=1)
     ap.add_argument("--drained-snouts", action="store_true", help="coarse snouts relax towards lambda = 0")
-    ap.add_argument("--k-strain", type=float, default=0.0,
-                    help="mobilisation strain of k (0: the paper's instantaneous switch)")
+    ap.add_argument("--k-strain", type=float, default=None,
+                    help="mobilisation strain of k (default the material's, 0.04; 0: the paper's instantaneous "
+                         "switch)")
     ap.add_argument("--analyze-only", action="store_true", help="remake figures and report from stored results")
     a = ap.parse_args(argv)
     try:

@@ -111,7 +111,9 @@ def test_sand_column_collapse_stops_with_either_k_and_keeps_its_symmetry():
     sand = dict(phi_bed=29.0, phi_int=40.0)
     for k_strain in (0.0, Material().k_strain):
         r = simulate(Scene(t, h0), Material(**sand, k_strain=k_strain), 4.0)
-        assert r.stop_reason in ("at_rest", "deposited") and min(r.deposition_time, r.rest_time) < 1.0
+        assert r.stop_reason in ("at_rest", "deposited") and r.deposition_time < 1.0
+        if r.stop_reason == "at_rest":            # a deposit at rest has formed, no later than motion ceased
+            assert r.deposition_time <= r.rest_time
         np.testing.assert_allclose(r.depth, r.depth[::-1], atol=1e-12)
         np.testing.assert_allclose(r.depth, r.depth.T, atol=1e-12)
         assert r.mass_error < 1e-12

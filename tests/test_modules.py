@@ -11,7 +11,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 # schema -> study -> parameters -> member inputs -> task -> store -> runner -> cli; status and scenes are leaves
 # that any module may use, and stats / plots read stores (statuses only) on the side
-ORDER = ["status", "scenes", "schema", "study", "params", "inputs", "task", "store", "runner", "stats", "plots", "cli"]
+ORDER = ["status", "scenes", "schema", "study", "params", "inputs", "cost", "task", "store", "runner", "stats", "plots", "cli"]
 
 
 def _imports(path: Path) -> list[tuple[int, str]]:

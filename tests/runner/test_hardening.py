@@ -99,3 +99,48 @@ def test_a_run_with_failed_members_exits_3_with_a_summary_line(mini_study, tmp_p
     # resuming does nothing new, and still says so
     r = _cli("run", p, "--out", out, "--workers", "1", cwd=tmp_path)
     assert r.returncode == 3 and "computed 0 members" in r.stdout
+
+
+@pytest.mark.parametrize("edit, words", [
+    (("dx = 0.005", "dx = 1e-5"), ["cells", "the limit is", "--accept-cost"]),
+    (("[numerics]", "[numerics]\ncfl = 1e-6"), ["time steps", "cell updates", "the limit is"]),
+])
+def test_a_study_too_costly_to_run_is_refused_before_anything_is_written(tmp_path, edit, words):
+    """The sand-flume study at the smallest legal cell, 1e-5 m (1.8e9 cells; it used to die with a MemoryError),
+    or at a Courant number of 1e-6 (some 1e7 steps a member) is refused with exit 2, naming the estimate and the
+    limit; nothing is written."""
+    src = (ROOT / "studies" / "sand_flume_uncertainty.toml").read_text()
+    assert edit[0] in src
+    p = tmp_path / "s.toml"
+    p.write_text(src.replace(*edit, 1))
+    out = tmp_path / "never.zarr"
+    r = _cli("run", p, "--out", out, cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    for w in words:
+        assert w in r.stderr, r.stderr
+    assert not out.exists() and not list(tmp_path.glob(".never.zarr*"))
+
+
+def test_the_cost_estimate_bounds_what_a_member_does(mini_study, tmp_path):
+    """The estimate is an upper bound: the mini study's members take fewer steps than it allows and have the
+    grid it names."""
+    from ensemble.cost import estimate
+    from ensemble.runner import plan
+    study = load_study(mini_study())
+    table, rows, hashes, n = plan(study, None)
+    c = estimate(study, n, rows)
+    rep_out = tmp_path / "r.zarr"
+    run_study(study, rep_out, workers=1, progress=False)
+    ds = xr.open_zarr(rep_out)
+    assert c.cells == 40 * 24 and c.members == 6
+    assert np.all(ds["steps"].values <= c.steps)
+
+
+def test_a_member_over_its_wall_time_limit_is_stored_as_failed_with_the_reason(mini_study, tmp_path):
+    p = mini_study()
+    p.write_text(p.read_text().replace("[numerics]", "[numerics]\nwall_time_limit = 1e-9"))
+    out = tmp_path / "r.zarr"
+    rep = run_study(load_study(p), out, workers=1, progress=False)
+    assert rep.failed == 6
+    reasons = store.failures(out)
+    assert all("TimeoutError: numerics.wall_time_limit = 1e-09 s reached" in reasons[i] for i in range(6))
