@@ -7,8 +7,9 @@ Huppert, Sparks and Hallworth (2004, J. Fluid Mech. 508, 175-199) measured, for 
 runout r_inf with ``(r_inf - r0) / r0 = 1.24 a`` for a < 1.7 and ``1.6 a^(1/2)`` above.  The edge of the deposit
 here is the farthest cell centre thicker than one grain (``Material.grain_diameter``), averaged over the eight
 grid directions (the x, y axes and diagonals) to lessen the staircase of the grid.  Printed per aspect ratio and
-per mobilisation strain: the normalised runout, Lube's value, the stop rule, the deposition and rest times and the
-moving volume fraction at the end.
+per mobilisation strain: Lube's value; the normalised runout, stop rule, deposition time and moving volume
+fraction where the default rules stop the run; and the same run carried on to ``t_end``: its runout, when all
+motion ceased (NaN: still moving) and the fraction still moving.
 
 Known limit: a depth-averaged Coulomb model has no vertical structure, so a tall column collapses as a shallow
 wave; its runout is too long for a > 1 (Kerswell 2005, Phys. Fluids 17, 057101; Mangeney-Castelnau et al. 2005).
@@ -67,16 +68,19 @@ def main(argv=None) -> None:
                     help="mobilisation strains to compare (0: the paper's instantaneous switch)")
     ap.add_argument("--t-end", type=float, default=5.0)
     a = ap.parse_args(argv)
-    print(f"{'a':>5} {'k_strain':>8} {'(r-r0)/r0':>9} {'Lube':>6} {'stop':>10} {'at (s)':>7} {'deposited (s)':>13} "
-          f"{'rest (s)':>8} {'moving':>7}")
+    print(f"{'a':>5} {'k_strain':>8} {'Lube':>6} {'(r-r0)/r0':>9} {'stop':>10} {'at (s)':>7} {'deposited (s)':>13} "
+          f"{'moving':>7} | {'run on to t_end: (r-r0)/r0':>27} {'rest (s)':>8} {'moving':>7}")
     for aspect in a.aspect:
         scene = column_scene(aspect, a.cells)
         for ks in a.k_strain:
             mat = dataclasses.replace(SAND, k_strain=ks)
             r = simulate(scene, mat, a.t_end, deposit_threshold=mat.grain_diameter)
+            on = simulate(scene, mat, a.t_end, deposit_threshold=mat.grain_diameter, stop_at_rest=False)
             runout = (deposit_radius(r.depth, scene.terrain, mat.grain_diameter) - R0) / R0
-            print(f"{aspect:5.2f} {ks:8.3f} {runout:9.2f} {lube_runout(aspect):6.2f} {r.stop_reason:>10} "
-                  f"{r.time:7.2f} {r.deposition_time:13.2f} {r.rest_time:8.2f} {r.moving_fraction:7.3f}")
+            runout_on = (deposit_radius(on.depth, scene.terrain, mat.grain_diameter) - R0) / R0
+            print(f"{aspect:5.2f} {ks:8.3f} {lube_runout(aspect):6.2f} {runout:9.2f} {r.stop_reason:>10} "
+                  f"{r.time:7.2f} {r.deposition_time:13.2f} {r.moving_fraction:7.3f} | {runout_on:27.2f} "
+                  f"{on.rest_time:8.2f} {on.moving_fraction:7.3f}")
 
 
 if __name__ == "__main__":
