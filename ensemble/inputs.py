@@ -25,8 +25,15 @@ def build_member_inputs(study: Study, values: dict[str, float], scene: bool = Tr
 
 def member_scene(study: Study, values: dict[str, float]) -> Scene:
     """The scene of one member: the registered experiment's at the member's cell size, or the DEM with its
-    release; depths times ``volume_scale``."""
-    return _scene(study, study.member_numerics(values)["dx"], values.get("volume_scale", 1.0))
+    release; depths times ``volume_scale``.  Raises ValueError where the release puts no material on the grid
+    (an ellipse off the DEM, a raster with no positive depth): every member would be 'done' with nothing moved."""
+    sc = _scene(study, study.member_numerics(values)["dx"], values.get("volume_scale", 1.0))
+    if not sc.volume > 0.0:
+        what = ("scene.release_ellipse " + str(study.scene.release_ellipse) if study.scene.release_ellipse
+                else f"scene.release {study.scene.release}" if study.scene.release else "the scene")
+        raise ValueError(f"{what} puts no material on the grid (x {sc.terrain.x[0]:g} .. {sc.terrain.x[-1]:g}, "
+                         f"y {sc.terrain.y[0]:g} .. {sc.terrain.y[-1]:g} m): nothing would move")
+    return sc
 
 
 def _release(study: Study, terrain: Terrain) -> np.ndarray:

@@ -230,14 +230,31 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         raise ValueError("the study is too costly to run as it is: " + "; ".join(over) +
                          ". Pass --accept-cost to run it anyway")
     template_scene = member_scene(study, rows[0])
-    if fresh and out.exists():
-        store.StoreLock(out).check()         # never delete a store another run is writing
-        shutil.rmtree(out)
-    if not out.exists():
-        store.create(out, study, table, hashes, template_scene)
-    with store.StoreLock(out):
-        return _run_locked(study, out, workers, scheduler, retry_failed, batch, progress, table, rows, hashes,
-                           todo_limit)
+    remote = connect(scheduler) if scheduler else None      # before anything is written
+    try:
+        if fresh and out.exists():
+            store.StoreLock(out).check()         # never delete a store another run is writing
+            shutil.rmtree(out)
+        if not out.exists():
+            store.create(out, study, table, hashes, template_scene)
+        with store.StoreLock(out):
+            return _run_locked(study, out, workers, remote, retry_failed, batch, progress, table, rows, hashes,
+                               todo_limit)
+    finally:
+        if remote is not None:
+            remote.close()
+
+
+def connect(scheduler: str):
+    """A dask client of the scheduler at ``scheduler``; ValueError (exit 2 from the CLI) if it cannot be reached,
+    so that a run with a wrong address writes nothing."""
+    from distributed import Client
+    try:
+        return Client(scheduler, timeout="20s")
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise ValueError(f"--scheduler {scheduler}: cannot reach a dask scheduler there ({type(exc).__name__}: "
+                         f"{exc}); start one (dask scheduler), or leave out --scheduler to run on a local "
+                         f"cluster") from None
 
 
 # A member whose task died with its worker (killed by the OS for memory, a crash in compiled code, or a
@@ -247,7 +264,7 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
 WORKER_DEATH_RETRIES = 2
 
 
-def _run_locked(study, out, workers, scheduler, retry_failed, batch, progress, table, rows, hashes,
+def _run_locked(study, out, workers, remote, retry_failed, batch, progress, table, rows, hashes,
                 todo_limit) -> RunReport:
     attrs, status, stored_hash = store.open_status(out)
     if attrs.get("study_digest") != store.study_digest(study) or status.size != len(rows):
@@ -275,8 +292,9 @@ def _run_locked(study, out, workers, scheduler, retry_failed, batch, progress, t
     if todo:
         warm_up_here(study, nominal, orders, say=None if progress else (lambda text, end="\n": None))
     cluster = None
-    if scheduler:
-        client = Client(scheduler, timeout="20s")
+    scheduler = remote.scheduler.address if remote is not None else None
+    if remote is not None:
+        client = remote
     else:
         n_workers = workers or os.cpu_count() or 1
         cluster = local_cluster(n_workers)

@@ -255,6 +255,12 @@ class SceneSpec(_Strict):
             if set(self.release_ellipse) != need:
                 raise ValueError(f"release_ellipse needs exactly the keys {sorted(need)}, "
                                  f"got {sorted(self.release_ellipse)}")
+            for k in sorted(need):
+                v = self.release_ellipse[k]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise ValueError(f"release_ellipse.{k} must be a finite number, got {v!r}")
+                if k in ("rx", "ry", "depth") and v <= 0:
+                    raise ValueError(f"release_ellipse.{k} must be > 0 (m), got {v!r}")
         return self
 
 

@@ -176,6 +176,11 @@ def _stopping(ds: xr.Dataset) -> list[str]:
         formed = int(np.isfinite(done["deposition_time"].values).sum())
         rested = int(np.isfinite(done["rest_time"].values).sum())
         out.append(f"  deposit formed in {formed} of {n} members; all motion ceased in {rested} of {n}")
+    if "deposit_found" in done:
+        none = int((done["deposit_found"].values == 0).sum())
+        if none:
+            out.append(f"  {none} of {n} members left no deposit thicker than the threshold (everything left the "
+                       f"grid or spread thinner): their runout is NaN and the statistics above leave them out")
     if "stop_rule" in done:
         names = dict(zip(done["stop_rule"].attrs.get("flag_values", []),
                          str(done["stop_rule"].attrs.get("flag_meanings", "")).split()))
@@ -216,8 +221,8 @@ def _parameters(ds: xr.Dataset) -> tuple[list[str], dict[str, float]]:
 
 # the results first, then the run's own figures; anything else a store holds after them, by name
 ORDER = ("runout", "travel_angle", "deposit_area", "volume", "max_thickness", "length", "width", "centroid_x",
-         "centroid_y", "stop_time", "stop_rule", "deposition_time", "rest_time", "moving_fraction", "mass_error",
-         "volume_outflow", "wall_time", "steps", "cell_updates")
+         "centroid_y", "stop_time", "stop_rule", "deposit_found", "deposition_time", "rest_time", "moving_fraction",
+         "mass_error", "volume_outflow", "wall_time", "steps", "cell_updates")
 
 
 def _scalars(ds: xr.Dataset) -> list[str]:

@@ -33,6 +33,9 @@ SCALARS = {
     "deposition_time": ("s", "time the deposit took its final footprint (NaN: not formed by the end)", "f8"),
     "rest_time": ("s", "time after which nothing thicker than a grain moved (NaN: still moving at the end)", "f8"),
     "moving_fraction": ("1", "volume fraction still moving at the end of the run, films included", "f8"),
+    "deposit_found": ("1", "1 if a cell is thicker than the deposit threshold at the end; 0 if none is (everything "
+                      "left the grid or spread thinner), and runout, deposit_area and the deposit's shape are NaN",
+                      "i1"),
     "deposit_area": ("m2", "true bed area of cells thicker than the deposit threshold", "f8"),
     "volume": ("m3", "volume left on the grid", "f8"),
     "max_thickness": ("m", "maximum final thickness", "f8"),
@@ -81,7 +84,8 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
     wall = time.perf_counter() - t0
     vals = dict(runout=s["runout"], travel_angle=s["travel_angle"], stop_time=r.time,
                 deposition_time=r.deposition_time, rest_time=r.rest_time, moving_fraction=r.moving_fraction,
-                stop_rule=STOP_CODES[r.stop_reason], deposit_area=s["area"], volume=s["volume"],
+                stop_rule=STOP_CODES[r.stop_reason], deposit_found=int(bool(np.any(r.depth > threshold))),
+                deposit_area=s["area"], volume=s["volume"],
                 max_thickness=s["max_thickness"], centroid_x=s["centroid_x"], centroid_y=s["centroid_y"],
                 length=s["length"], width=s["width"], mass_error=r.mass_error, volume_outflow=r.mass_outflow,
                 steps=r.steps, cell_updates=r.cell_updates, wall_time=r.wall_time)

@@ -144,3 +144,47 @@ def test_a_member_over_its_wall_time_limit_is_stored_as_failed_with_the_reason(m
     assert rep.failed == 6
     reasons = store.failures(out)
     assert all("TimeoutError: numerics.wall_time_limit = 1e-09 s reached" in reasons[i] for i in range(6))
+
+
+def test_an_unreachable_scheduler_is_refused_and_nothing_is_written(mini_study, tmp_path):
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()                                   # a port nothing listens on
+    out = tmp_path / "r.zarr"
+    r = _cli("run", mini_study(), "--out", out, "--scheduler", f"tcp://127.0.0.1:{port}", cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and "cannot reach a dask scheduler" in r.stderr
+    assert not out.exists() and not list(tmp_path.glob(".r.zarr*"))
+
+
+@pytest.mark.parametrize("ellipse, words", [
+    ("x = 5.0, y = 0.3, rx = 0.12, ry = 0.1, depth = 0.05", ["release_ellipse", "puts no material on the grid"]),
+    ("x = 0.5, y = 0.3, rx = 0.0, ry = 0.1, depth = 0.05", ["release_ellipse.rx must be > 0", "0.0"]),
+    ("x = 0.5, y = 0.3, rx = 0.12, ry = 0.1, depth = -0.05", ["release_ellipse.depth must be > 0"]),
+])
+def test_a_release_that_puts_nothing_on_the_dem_is_refused(mini_study, tmp_path, ellipse, words):
+    """Once stored as 'done' with runout NaN for every member; now exit 2, one line, nothing written."""
+    p = mini_study()
+    p.write_text(p.read_text().replace("x = 0.5, y = 0.3, rx = 0.12, ry = 0.1, depth = 0.05", ellipse))
+    out = tmp_path / "r.zarr"
+    r = _cli("run", p, "--out", out, "--workers", "1", cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    for w in words:
+        assert w in r.stderr, r.stderr
+    assert not out.exists()
+
+
+def test_members_that_leave_no_deposit_say_so(mini_study, tmp_path, capsys):
+    """A release 1000 times thinner (5e-5 m) than the 1 mm deposit threshold leaves no deposit: runout NaN, and
+    the store says why (deposit_found = 0) and the summary counts them."""
+    from ensemble.cli import main
+    p = mini_study(params='phi_bed = 25.0\nvolume_scale = { values = [0.001, 1.0] }',
+                   design='kind = "grid"')
+    out = tmp_path / "r.zarr"
+    run_study(load_study(p), out, workers=1, progress=False)
+    ds = xr.open_zarr(out)
+    thin = ds.volume_scale.values == 0.001
+    np.testing.assert_array_equal(ds["deposit_found"].values, np.where(thin, 0, 1))
+    assert np.all(np.isnan(ds["runout"].values[thin])) and np.all(np.isfinite(ds["runout"].values[~thin]))
+    assert main(["open", str(out)]) == 0
+    assert "1 of 2 members left no deposit thicker than the threshold" in capsys.readouterr().out
