@@ -5,7 +5,9 @@ float32 maps chunked one member per chunk, every varied parameter a float64 coor
 data is written before its ``status`` flag, so an interrupted run never shows a member as done without its data
 (the worst case is a member redone).  A single writer (the driver) does all writes, so no two writers ever touch
 one chunk.  Failure reasons and a log of what each run computed live beside the arrays in
-``runout_failures.json`` and ``runout_runs.jsonl``.
+``runout_failures.json`` and ``runout_runs.jsonl``; ``runout_run.lock`` names the one runner writing the store
+(:class:`StoreLock`).  The template is written under a hidden name and renamed into place, so a store either
+exists whole or not at all.
 
 The store's attributes carry its provenance: the study file, the solver that computed the members (package
 version and source digest, :func:`ensemble.task.solver_version`), the versions of the packages that ran it, the
