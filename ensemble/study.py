@@ -145,9 +145,60 @@ def _known_keys(d: dict, allowed: tuple, section: str) -> dict:
     return d
 
 
-def _format(err: ValidationError, path: str) -> str:
+_BRANCHES = ("Fixed", "Choice", "float")        # the untagged forms of a parameter spec (schema.ParamSpec)
+
+
+def _chosen_branch(spec) -> str | None:
+    """The form of a [parameters] entry that the user meant: its ``dist``, else a fixed value, a list of values or
+    a number; None if it is none of them."""
+    if isinstance(spec, dict):
+        if "dist" in spec:
+            return str(spec["dist"])
+        return "Fixed" if "value" in spec else "Choice" if "values" in spec else None
+    return "float" if isinstance(spec, (int, float)) else None
+
+
+def _branch_errors(errors: list[dict], data: dict) -> list[dict]:
+    """Of pydantic's errors for every branch of a parameter spec's union, those of the branch the entry meant,
+    with the branch's name dropped from the location (``parameters.phi_bed.sd: Input should be greater than 0``,
+    not ten lines of ``parameters.phi_bed.Fixed.value: Field required`` and the like)."""
+    params = data.get("parameters") if isinstance(data, dict) else None
+    out, seen, vague = [], set(), {}
+    for e in errors:
+        loc = tuple(e["loc"])
+        if len(loc) >= 3 and loc[0] == "parameters" and isinstance(params, dict) and loc[1] in params:
+            spec = params[loc[1]]
+            chosen = _chosen_branch(spec)
+            branch, tail = str(loc[2]), loc[3:]
+            if branch in _BRANCHES or branch.startswith("tagged-union"):
+                if branch.startswith("tagged-union"):
+                    if not (isinstance(spec, dict) and "dist" in spec):
+                        vague[loc[1]] = spec
+                        continue
+                    if tail and tail[0] != chosen:
+                        continue
+                    tail = tail[1:]
+                elif branch != chosen:
+                    if chosen is None:
+                        vague[loc[1]] = spec
+                    continue
+                e = dict(e, loc=loc[:2] + tail)
+        key = (tuple(e["loc"]), e["msg"])
+        if key not in seen:
+            seen.add(key)
+            out.append(e)
+    named = {e["loc"][1] for e in out if len(e["loc"]) >= 2 and e["loc"][0] == "parameters"}
+    for name, spec in vague.items():
+        if name not in named:
+            out.append(dict(loc=("parameters", name), input=spec,
+                            msg="give a number, { value = X }, { values = [X, ...] } or { dist = \"uniform\" | "
+                                "\"loguniform\" | \"normal\" | \"truncnormal\", ... }"))
+    return out
+
+
+def _format(err: ValidationError, path: str, data: dict | None = None) -> str:
     lines = []
-    for e in err.errors():
+    for e in _branch_errors(err.errors(), data or {}):
         loc = ".".join(str(p) for p in e["loc"])
         msg = e["msg"].removeprefix("Value error, ")
         val = e.get("input")
@@ -177,7 +228,7 @@ def load_study(path) -> Study:
     try:
         study = Study.model_validate(data)
     except ValidationError as err:
-        raise ValueError(_format(err, str(path))) from None
+        raise ValueError(_format(err, str(path), data)) from None
     nominal = study.nominal_values()
     try:
         study.member_material(nominal)

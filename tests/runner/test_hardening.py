@@ -188,3 +188,26 @@ def test_members_that_leave_no_deposit_say_so(mini_study, tmp_path, capsys):
     assert np.all(np.isnan(ds["runout"].values[thin])) and np.all(np.isfinite(ds["runout"].values[~thin]))
     assert main(["open", str(out)]) == 0
     assert "1 of 2 members left no deposit thicker than the threshold" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("spec, words", [
+    ('{ dist = "normal", mean = 29.0, sd = -1 }', ["parameters.phi_bed.sd: Input should be greater than 0", "-1"]),
+    ('{ dist = "normal", mean = 29.0 }', ["parameters.phi_bed.sd: Field required"]),
+    ('{ dist = "gauss", mean = 29.0, sd = 1.0 }', ["parameters.phi_bed:", "'gauss'", "'normal'"]),
+    ('{ value = "x" }', ["parameters.phi_bed.value: Input should be a valid number", "'x'"]),
+    ('{ mean = 29.0 }', ["parameters.phi_bed: give a number", "{'mean': 29.0}"]),
+])
+def test_a_bad_parameter_spec_is_one_line_naming_the_field(tmp_path, spec, words):
+    """pydantic reports every branch of the spec's union (5-14 lines, the reason buried); the message keeps the
+    branch the entry meant."""
+    src = (ROOT / "studies" / "sand_flume_uncertainty.toml").read_text()
+    old = 'phi_bed = { dist = "normal", mean = 29.0, sd = 1.4 }'
+    assert old in src
+    p = tmp_path / "s.toml"
+    p.write_text(src.replace(old, f"phi_bed = {spec}"))
+    with pytest.raises(ValueError) as info:
+        load_study(p)
+    msg = str(info.value)
+    assert len(msg.splitlines()) == 1, msg
+    for w in words:
+        assert w in msg, msg
