@@ -194,8 +194,10 @@ def progress_bar(total: int, **kw):
     return MemberBar(total=total, unit="member", smoothing=0.1, bar_format=BAR_FORMAT, **kw)
 
 
-def plan(study: Study, limit: int | None):
-    table = members(study)
+def plan(study: Study, limit: int | None, table: dict | None = None):
+    """(parameter table, member values, member hashes, how many to run); ``table`` is :func:`members` of the
+    study where the caller already drew it."""
+    table = members(study) if table is None else table
     n = table["_n"]
     names = varied(study)
     base = study.nominal_values()
@@ -220,11 +222,12 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         raise ValueError(f"--out must name a results store (a new path, or a store to resume), got {str(out)!r}")
     out = Path(out)
     check_out(out, fresh)
-    n = int(members(study)["_n"])
-    if n > cost.MAX_MEMBERS and not accept_cost:
+    drawn = members(study)
+    n = int(drawn["_n"])
+    if n > cost.MAX_MEMBERS and not accept_cost:     # before plan, whose hashes take minutes for 1e7 members
         raise ValueError(f"design: {n:,} members exceed the limit of {cost.MAX_MEMBERS:,} for one store; split "
                          f"the study, or pass --accept-cost to go on")
-    table, rows, hashes, todo_limit = plan(study, limit)
+    table, rows, hashes, todo_limit = plan(study, limit, drawn)
     over = cost.check(cost.estimate(study, n, rows), out)
     if over and not accept_cost:
         raise ValueError("the study is too costly to run as it is: " + "; ".join(over) +

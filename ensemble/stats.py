@@ -164,6 +164,12 @@ def summary(ds: xr.Dataset) -> str:
     return "\n".join(lines)
 
 
+def _flags(da: xr.DataArray) -> tuple[list, list[str]]:
+    """The CF ``flag_values`` of a coded variable and their ``flag_meanings``."""
+    names = str(da.attrs.get("flag_meanings", "")).split()
+    return list(da.attrs.get("flag_values", range(len(names)))), names
+
+
 def _stopping(ds: xr.Dataset) -> list[str]:
     """How the successful members ended: how many formed their deposit, how many came wholly to rest, and the
     stop rules that ended them."""
@@ -182,10 +188,10 @@ def _stopping(ds: xr.Dataset) -> list[str]:
             out.append(f"  {none} of {n} members left no deposit thicker than the threshold (everything left the "
                        f"grid or spread thinner): their runout is NaN and the statistics above leave them out")
     if "stop_rule" in done:
-        names = dict(zip(done["stop_rule"].attrs.get("flag_values", []),
-                         str(done["stop_rule"].attrs.get("flag_meanings", "")).split()))
+        values, names = _flags(done["stop_rule"])
+        name = dict(zip(values, names))
         codes, counts = np.unique(done["stop_rule"].values, return_counts=True)
-        out.append("  stopped by: " + ", ".join(f"{names.get(int(c), c)} {k}" for c, k in zip(codes, counts)))
+        out.append("  stopped by: " + ", ".join(f"{name.get(int(c), c)} {k}" for c, k in zip(codes, counts)))
     return out
 
 
@@ -278,8 +284,7 @@ def table(ds) -> pd.DataFrame:
     for k in scalars:
         v = small[k].values
         if k == "stop_rule":
-            names = ds[k].attrs.get("flag_meanings", "").split()
-            values = list(ds[k].attrs.get("flag_values", range(len(names))))
+            values, names = _flags(ds[k])
             codes = np.array([values.index(c) if c in values else -1 for c in v.tolist()])
             cols[k] = pd.Categorical.from_codes(codes, categories=names) if names else v
         else:
