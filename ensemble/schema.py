@@ -37,12 +37,24 @@ class Parameter:
     lo_open: bool = False
     hi_open: bool = False
     values: tuple | None = None         # the only values allowed (the order of the scheme: 1 or 2)
+    labels: tuple | None = None         # a categorical parameter's names, by code (the values 0, 1, ...)
 
     @property
     def interval(self) -> str:
+        if self.labels is not None:
+            return ", ".join(f"{lab} ({k})" for k, lab in enumerate(self.labels))
         if self.values is not None:
             return " or ".join(f"{v:g}" for v in self.values)
         return interval(self.lo, self.hi, self.lo_open, self.hi_open)
+
+    def code(self, v) -> float:
+        """A categorical parameter's code for its label ``v`` (numbers pass through)."""
+        if isinstance(v, str):
+            if self.labels is None or v not in self.labels:
+                allowed = self.interval if self.labels is not None else "a number"
+                raise ValueError(f"{self.name} takes {allowed}, got {v!r}")
+            return float(self.labels.index(v))
+        return v
 
     def contains(self, v: float) -> bool:
         v = float(v)
@@ -55,7 +67,10 @@ class Parameter:
 def _from_field(f, group: str) -> Parameter:
     m = f.metadata
     default = None if f.default is MISSING else f.default
-    return Parameter(f.name, group, m["units"], *m["range"], m["doc"], default, m["lo_open"], m["hi_open"])
+    labels = m.get("labels")
+    values = tuple(range(len(labels))) if labels is not None else None
+    return Parameter(f.name, group, m["units"], *m["range"], m["doc"], default, m["lo_open"], m["hi_open"],
+                     values, labels)
 
 
 def _numeric(default, units: str, lo: float, hi: float, doc: str, lo_open: bool = False, hi_open: bool = False,
@@ -117,7 +132,7 @@ def markdown_table() -> str:
     rows = ["| parameter | of | units | allowed | default | meaning |", "| --- | --- | --- | --- | --- | --- |"]
     for p in PARAMETERS.values():
         allowed = p.interval.replace("inf", "∞")
-        default = _SHOWN_DEFAULTS.get(p.name) or number(p.default)
+        default = _SHOWN_DEFAULTS.get(p.name) or (p.default if isinstance(p.default, str) else number(p.default))
         rows.append(f"| `{p.name}` | {p.group.replace('_', ' ')} | {p.units} | {allowed} | {default} | {p.doc} |")
     return "\n".join(rows)
 
@@ -133,7 +148,7 @@ class Fixed(_Strict):
 
 
 class Choice(_Strict):
-    values: list[float] = Field(min_length=1)
+    values: list[float | str] = Field(min_length=1)     # names of a categorical parameter become its codes
 
     def ppf(self, u: np.ndarray) -> np.ndarray:
         idx = np.minimum((np.asarray(u) * len(self.values)).astype(int), len(self.values) - 1)

@@ -138,6 +138,18 @@ def summary(ds: xr.Dataset) -> str:
              f"created {ds.attrs.get('created')} by {ds.attrs.get('source')}"]
     for n in names:
         v = ds[n].values
+        labels = str(ds[n].attrs.get("flag_meanings", "")).split()
+        if labels:                      # a categorical parameter: members and median runout per category
+            codes = list(ds[n].attrs.get("flag_values", range(len(labels))))
+            runout = ds["runout"].values if "runout" in ds else np.full(v.shape, np.nan)
+            parts = []
+            for code, label in zip(codes, labels):
+                sel = (v == code) & (st == 1)
+                r = runout[sel][np.isfinite(runout[sel])]
+                parts.append(f"{label} {int((v == code).sum())}" + (f" (runout median {np.median(r):.4g})"
+                                                                    if r.size else ""))
+            lines.append(f"  parameter {n} (categorical): " + ", ".join(parts))
+            continue
         lines.append(f"  parameter {n} [{ds[n].attrs.get('units', '')}]: {v.min():.4g} .. {v.max():.4g}")
     fixed = json.loads(ds.attrs.get("fixed_parameters", "{}"))
     if fixed:

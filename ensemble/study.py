@@ -47,7 +47,7 @@ class Study(_Strict):
     description: str = ""
     scene: SceneSpec
     material: dict[str, float | str] = {}
-    pore_pressure: dict[str, float | bool] | None = None
+    pore_pressure: dict[str, float | bool | str] | None = None
     numerics: Numerics = Numerics()
     outputs: Outputs = Outputs()
     parameters: dict[str, ParamSpec] = {}
@@ -67,11 +67,14 @@ class Study(_Strict):
     @field_validator("parameters")
     @classmethod
     def _known(cls, params):
+        params = dict(params)
         for name, spec in params.items():
             if name not in PARAMETERS:
                 raise ValueError(f"unknown parameter {name!r}; the parameters a study can vary are "
                                  f"{sorted(PARAMETERS)}")
             p = PARAMETERS[name]
+            if isinstance(spec, Choice):
+                spec = params[name] = Choice(values=[p.code(v) for v in spec.values])
             if p.values is not None and fixed_value(spec) is None and not isinstance(spec, Choice):
                 raise ValueError(f"parameters.{name} takes only the values {p.interval}: give a number or a list "
                                  f"(values = [...]), not a distribution")

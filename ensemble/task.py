@@ -132,6 +132,9 @@ def parameter_attrs(name: str) -> dict:
     """CF attributes of a parameter coordinate, from the parameter's declaration."""
     p = PARAMETERS[name]
     attrs = dict(units=p.units, long_name=p.doc, allowed_range=p.interval)
+    if p.labels is not None:            # CF flags: the coordinate holds codes, these say what they mean
+        attrs["flag_values"] = list(p.values)
+        attrs["flag_meanings"] = " ".join(p.labels)
     if math.isfinite(p.lo):
         attrs["valid_min"] = p.lo
     if math.isfinite(p.hi):

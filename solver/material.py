@@ -17,6 +17,20 @@ def _check_range(name: str, value: float, lo: float, hi: float, lo_open=False, h
     return value
 
 
+def _check_label(name: str, value, labels: tuple) -> str:
+    if isinstance(value, str) and value in labels:
+        return value
+    if not isinstance(value, (str, bool)):
+        try:
+            code = float(value)
+        except (TypeError, ValueError):
+            code = math.nan
+        if code in range(len(labels)):
+            return labels[int(code)]
+    allowed = ", ".join(f"{lab!r} ({k})" for k, lab in enumerate(labels))
+    raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+
+
 def interval(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False) -> str:
     """``[lo, hi]`` with round brackets on open ends, e.g. ``(0, 89]``, ``[0, 1e5]`` or ``[0, inf)``."""
     return f"{'(' if lo_open else '['}{number(lo)}, {number(hi)}{')' if hi_open else ']'}"
@@ -45,6 +59,14 @@ def param(default, units: str, lo: float, hi: float, doc: str, lo_open: bool = F
                                                 doc=doc, optional=optional))
 
 
+def choice(default: str, labels: tuple, doc: str):
+    """A categorical dataclass field: one of ``labels``, which an ensemble varies by its code (the label's index
+    in ``labels``: what the store records, with CF ``flag_values``/``flag_meanings``).  Construction accepts the
+    label or its code and keeps the label."""
+    return field(default=default, metadata=dict(units="1", range=(0, len(labels) - 1), lo_open=False,
+                                                hi_open=False, doc=doc, optional=False, labels=tuple(labels)))
+
+
 def parameters(cls) -> dict:
     """The declared numeric fields of a dataclass: ``{name: dataclasses.Field}`` in declaration order."""
     return {f.name: f for f in fields(cls) if "range" in f.metadata}
@@ -56,6 +78,9 @@ def check_parameters(obj) -> None:
     for name, f in parameters(type(obj)).items():
         value = getattr(obj, name)
         if value is None and f.metadata["optional"]:
+            continue
+        if "labels" in f.metadata:
+            object.__setattr__(obj, name, _check_label(name, value, f.metadata["labels"]))
             continue
         lo, hi = f.metadata["range"]
         object.__setattr__(obj, name, _check_range(name, value, lo, hi, f.metadata["lo_open"],

@@ -10,11 +10,19 @@ Model
   :math:`c_D = \pi^2/4` (slowest mode of a layer drained at its surface over an impermeable bed) or 3 (D-Claw).
 * :math:`D = D_{snout}` in coarse snouts, where the depth falls in the flow direction (Denlinger & Iverson 2001,
   eqs 24a-d): ``u > 0 and dh/dx < -eps``, ``u < 0 and dh/dx > eps``, ``v > 0 and dh/dy < -eps`` or
-  ``v < 0 and dh/dy > eps``; elsewhere :math:`D_{body}`.
+  ``v < 0 and dh/dy > eps``; elsewhere :math:`D_{body}`.  How large a fall counts is not given by the paper and
+  is a stated uncertainty (``snout_criterion``): a gradient ``eps = snout_threshold`` (0.001), a depth step of
+  ``snout_step`` across one cell (``eps = snout_step / spacing``), or any fall at all (``eps = 0``).
+* Relaxation only dissipates.  Diffusion carries the excess over the target out of the layer; it has nothing to
+  raise λ with, so a cell below its target keeps its λ.  Only the release ramp raises λ (and mixing, through
+  the advected hλ, averages it).
 
-Choices made here (also in ``docs/``): the relaxation target is hydrostatic :math:`\lambda_h`, not zero (the
-pore fluid stays in the deposit and carries its own weight); gradients are central differences of the bed-normal
-depth over bed distance, one-sided next to walls and edges; a cell with no mass keeps no λ.
+Readings of the closure (``docs/pore_pressure.md``): snouts relax towards hydrostatic :math:`\lambda_h` (the
+default of ``physics.md``), or towards 0 with ``drained_snouts=True`` (the paper's coarse snouts "sustained
+little or no positive pore fluid pressure"; the default of the debris-flow studies).  The body relaxes towards
+:math:`\lambda_h` in both: its pore fluid stays and carries its own weight.  Gradients are central differences
+of the bed-normal depth over bed distance, one-sided next to walls and edges.  A cell with no mass keeps the
+target of the reading (``lambda_h``, or 0 when drained) and no pore fluid to speak of (hλ = h λ).
 """
 
 from __future__ import annotations
@@ -25,8 +33,11 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
-from .material import check_parameters, param
+from .material import check_parameters, choice, param
 from .state import DIST, H, HL, HU, HV
+
+
+SNOUT_CRITERIA = ("gradient", "step", "none")
 
 
 @dataclass(frozen=True)
@@ -47,6 +58,11 @@ class PorePressure:
                              "release")
     snout_threshold: float = param(1e-3, "1", 0.0, math.inf, "bed-normal depth gradient beyond which a cell "
                                    "whose depth falls in the flow direction is a coarse snout (eqs 24a-d)")
+    snout_criterion: str = choice("gradient", SNOUT_CRITERIA, "what fall of depth in the flow direction makes a "
+                                  "coarse snout: gradient > snout_threshold, a step > snout_step across one cell, "
+                                  "or none (any fall)")
+    snout_step: float = param(1e-2, "m", 0.0, math.inf, "depth fall across one cell beyond which a cell is a "
+                              "coarse snout (snout_criterion = step); 1 cm, the USGS mixture's grain size")
     decay_constant: float = param(math.pi ** 2 / 4.0, "1", 0.0, math.inf, "c_D in the relaxation exp(-c_D D dt / "
                                   "h^2): pi^2/4 (slowest mode of a layer drained at its surface) or 3 (D-Claw)")
     lambda_hydrostatic: float | None = param(None, "1", 0.0, 1.0, "pore-pressure ratio λ relaxes towards (None: "
@@ -63,18 +79,32 @@ class PorePressure:
             if self.ramp_time != 0.0:
                 raise ValueError(f"initial needs ramp_time = 0 (it replaces the ramp), got ramp_time = {self.ramp_time}")
 
+    @property
+    def snout_thresholds(self) -> tuple[float, float]:
+        """(gradient, step) thresholds of :func:`snout_flags` under ``snout_criterion``."""
+        return {"gradient": (self.snout_threshold, 0.0), "step": (0.0, self.snout_step),
+                "none": (0.0, 0.0)}[self.snout_criterion]
+
 
 @njit(inline="always", cache=True, error_model="numpy")
-def is_snout(u, v, dhdx, dhdy, eps):
-    """Denlinger & Iverson (2001) eqs 24a-d: the depth falls in the direction of flow."""
-    return (u > 0.0 and dhdx < -eps) or (u < 0.0 and dhdx > eps) or (v > 0.0 and dhdy < -eps) or \
-        (v < 0.0 and dhdy > eps)
+def is_snout(u, v, dhdx, dhdy, ex, ey):
+    """Denlinger & Iverson (2001) eqs 24a-d: the depth falls in the direction of flow, by more than ``ex`` (x) or
+    ``ey`` (y) per unit bed distance."""
+    return (u > 0.0 and dhdx < -ex) or (u < 0.0 and dhdx > ex) or (v > 0.0 and dhdy < -ey) or \
+        (v < 0.0 and dhdy > ey)
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def snout_flags(q, wall, fx, fy, h_dry, eps, j0, j1, i0, i1, out):
-    """1 where a wet cell is a coarse snout, else 0 (depth gradients from q[H], velocities from q[HU], q[HV])."""
+def snout_flags(q, wall, fx, fy, h_dry, eps, step, j0, j1, i0, i1, out):
+    """1 where a wet cell is a coarse snout, else 0 (depth gradients from q[H], velocities from q[HU], q[HV]).
+
+    The threshold on the gradient is ``eps + step / spacing``: ``eps`` alone is the gradient criterion, ``step``
+    alone a fall of ``step`` metres across one cell (``spacing``: the mean distance to the neighbours used).
+    Returns (flagged cells, wet cells) in the box.
+    """
     ny, nx = q.shape[1], q.shape[2]
+    flagged = 0
+    wet = 0
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         for ii in range(i1 - i0):
@@ -83,50 +113,63 @@ def snout_flags(q, wall, fx, fy, h_dry, eps, j0, j1, i0, i1, out):
             h = q[H, j, i]
             if h <= h_dry or wall[j, i] != 0:
                 continue
+            wet += 1
             he = h
             hw = h
             de = 0.0
             dw = 0.0
+            sides_x = 0
             if i + 1 < nx and wall[j, i + 1] == 0:
                 he = q[H, j, i + 1]
                 de = fx[DIST, j, i + 1]
+                sides_x += 1
             if i >= 1 and wall[j, i - 1] == 0:
                 hw = q[H, j, i - 1]
                 dw = fx[DIST, j, i]
+                sides_x += 1
             hn = h
             hs = h
             dn = 0.0
             ds = 0.0
+            sides_y = 0
             if j + 1 < ny and wall[j + 1, i] == 0:
                 hn = q[H, j + 1, i]
                 dn = fy[DIST, j + 1, i]
+                sides_y += 1
             if j >= 1 and wall[j - 1, i] == 0:
                 hs = q[H, j - 1, i]
                 ds = fy[DIST, j, i]
+                sides_y += 1
             dhdx = (he - hw) / (de + dw) if de + dw > 0.0 else 0.0
             dhdy = (hn - hs) / (dn + ds) if dn + ds > 0.0 else 0.0
-            if is_snout(q[HU, j, i] / h, q[HV, j, i] / h, dhdx, dhdy, eps):
+            ex = eps + (step * sides_x / (de + dw) if de + dw > 0.0 else 0.0)
+            ey = eps + (step * sides_y / (dn + ds) if dn + ds > 0.0 else 0.0)
+            if is_snout(q[HU, j, i] / h, q[HV, j, i] / h, dhdx, dhdy, ex, ey):
                 out[j, i] = 1
+                flagged += 1
+    return flagged, wet
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def relax(q, lam, snout, lam_h, d_body, d_snout, c_d, dt, h_dry, drained, j0, j1, i0, i1):
-    """Exact exponential relaxation of λ = hλ/h towards ``lam_h`` over dt; writes λ into ``lam`` and hλ into q."""
+    """Exact exponential relaxation of λ = hλ/h towards its target over dt, for λ above the target only (a cell
+    below it has no source to rise with); writes λ into ``lam`` and hλ into q."""
+    lam_dry = 0.0 if drained else lam_h
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
             h = q[H, j, i]
             if h <= h_dry:
-                lam[j, i] = lam_h
-                q[HL, j, i] = h * lam_h
+                lam[j, i] = lam_dry
+                q[HL, j, i] = h * lam_dry
                 continue
             front = snout[j, i] != 0
             d = d_snout if front else d_body
             target = 0.0 if front and drained else lam_h
-            lm = q[HL, j, i] / h
-            lm = target + (lm - target) * math.exp(-c_d * d * dt / (h * h))
-            lm = min(1.0, max(0.0, lm))
+            lm = min(1.0, max(0.0, q[HL, j, i] / h))
+            if lm > target:
+                lm = target + (lm - target) * math.exp(-c_d * d * dt / (h * h))
             lam[j, i] = lm
             q[HL, j, i] = h * lm
 

@@ -21,6 +21,7 @@ class ConstantPorePressure:
     tracer = False
     rest_after = 0.0        # the fixed-point rest rule may fire from the start
     lam_at_rest = None
+    snout_share = float("nan")
 
     def start(self, state: State) -> None:
         pass
@@ -31,10 +32,12 @@ class ConstantPorePressure:
 
 class EvolvingPorePressure:
     """Hydrostatic before release, a linear rise to λ0 over ``ramp_time``, then h λ advected with the mass flux
-    (the stepper's tracer) and relaxed exactly towards hydrostatic between steps, faster in coarse snouts.
+    (the stepper's tracer) and relaxed exactly between steps towards hydrostatic, or towards 0 in drained coarse
+    snouts, faster in snouts, and never upwards (:func:`solver.pore_pressure.relax`).
 
-    Also records λ of each cell at the step it came to rest (:attr:`lam_at_rest`).  The fixed-point rest rule is
-    only applied after the ramp (:attr:`rest_after`): a rising λ can remobilise a pile.
+    Also records λ of each cell at the step it came to rest (:attr:`lam_at_rest`) and the share of wet cells
+    flagged as coarse snouts by the last step (:attr:`snout_share`, NaN during the ramp).  The fixed-point rest
+    rule is only applied after the ramp (:attr:`rest_after`): a rising λ can remobilise a pile.
     """
 
     tracer = True
@@ -51,6 +54,7 @@ class EvolvingPorePressure:
         self.was_moving = np.zeros(shape, np.uint8)
         self.lam_at_rest = np.full(shape, np.nan)
         self.rest_after = model.ramp_time
+        self.snout_share = float("nan")
 
     def start(self, state: State) -> None:
         pp = self.model
@@ -72,8 +76,10 @@ class EvolvingPorePressure:
         else:
             if t < pp.ramp_time:    # the step that ends the ramp: start from lambda0, relax the remainder
                 set_uniform(q, lam, self.lambda0, j0, j1, i0, i1)
-            snout_flags(q, setup.wall, setup.fx, setup.fy, setup.h_dry, pp.snout_threshold, j0, j1, i0, i1,
-                        self.snout)
+            eps, step = pp.snout_thresholds
+            flagged, wet = snout_flags(q, setup.wall, setup.fx, setup.fy, setup.h_dry, eps, step, j0, j1, i0, i1,
+                                       self.snout)
+            self.snout_share = flagged / wet if wet else 0.0
             relax(q, lam, self.snout, self.lam_h, pp.d_body, pp.d_snout, pp.decay_constant,
                   t_new - max(t, pp.ramp_time), setup.h_dry, pp.drained_snouts, j0, j1, i0, i1)
         record_rest(q, lam, self.was_moving, self.lam_at_rest, setup.h_dry, j0, j1, i0, i1)

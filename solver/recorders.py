@@ -2,7 +2,8 @@
 
 * :class:`Maxima` - every step: running maximum depth and speed per cell, and the first time the depth
   exceeded ``arrival_depth`` (NaN where it never did).
-* :class:`Gauges` - every step: the depth of the cells nearest to given points.
+* :class:`Gauges` - every step: the depth and the basal pore-pressure ratio λ of the cells nearest to given
+  points.
 * :class:`Snapshots` - at given times, on which the time loop lands exactly (:meth:`Snapshots.next_time`):
   a copy of the depth field.
 """
@@ -49,14 +50,18 @@ class Maxima:
 
 
 class Gauges:
-    def __init__(self, q: np.ndarray, cells: list):
+    def __init__(self, q: np.ndarray, cells: list, lam: np.ndarray):
         self.cells = cells
-        self.times = [0.0]
-        self.depths = [[q[H][c] for c in cells]]
+        self.lam = lam                  # the state's λ field, updated in place by the pore-pressure process
+        self.times = []
+        self.depths = []
+        self.lams = []
+        self.record(q, 0.0, None)
 
     def record(self, q: np.ndarray, t: float, box) -> None:
         self.times.append(t)
         self.depths.append([q[H][c] for c in self.cells])
+        self.lams.append([self.lam[c] for c in self.cells])
 
 
 class Snapshots:

@@ -53,6 +53,7 @@ class Result:
     snapshots: np.ndarray | None = None
     gauge_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     gauge_depth: np.ndarray | None = None
+    gauge_lambda: np.ndarray | None = None     # basal pore-pressure ratio at the gauges (the cell's λ)
     gauge_cells: list = field(default_factory=list)
     lam: np.ndarray | None = None
     lam_at_rest: np.ndarray | None = None
@@ -62,6 +63,8 @@ class Result:
     history_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     history_moving: np.ndarray = field(default_factory=lambda: np.zeros(0))   # moving volume fraction per step
     history_ke: np.ndarray = field(default_factory=lambda: np.zeros(0))       # kinetic energy per step (m^5/s^2)
+    history_snout: np.ndarray = field(default_factory=lambda: np.zeros(0))    # share of wet cells flagged as
+    #                                                  coarse snouts per step (NaN: λ does not evolve, or the ramp)
     settings: dict = field(default_factory=dict)
 
     @property
@@ -160,11 +163,11 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
 
     maxima = Maxima(q, setup.h_dry, arrival_depth) if track_maxima else None
     snapshots = Snapshots(q, save_times)
-    gauge_rec = Gauges(q, [terrain.cell_index(*p) for p in gauges])
+    gauge_rec = Gauges(q, [terrain.cell_index(*p) for p in gauges], state.lam)
     recorders = [r for r in (maxima, gauge_rec if gauge_rec.cells else None) if r is not None]
     deposition = Deposition(deposit_ke_fraction, deposit_window)
     rules = [AtRest(after=pore.rest_after), KineticEnergy(rest_ke_fraction, rest_duration)] if stop_at_rest else []
-    history_t, history_moving, history_ke = [], [], []
+    history_t, history_moving, history_ke, history_snout = [], [], [], []
     last_moving = 0.0
     moving_now = True
 
@@ -216,6 +219,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         history_t.append(t)
         history_moving.append(volume / (mass0 - outflow) if mass0 > outflow else 0.0)
         history_ke.append(report.kinetic_energy)
+        history_snout.append(pore.snout_share)
         deposited = deposition.check(report)
         stop = next((r for r in (rule.check(report) for rule in rules) if r is not None), None)
         if stop is None and stop_at_rest and deposited is not None:
@@ -245,11 +249,12 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         snapshots=np.asarray(snapshots.depths) if snapshots.depths else None,
         gauge_times=np.asarray(gauge_rec.times),
         gauge_depth=np.asarray(gauge_rec.depths) if gauge_rec.cells else None, gauge_cells=gauge_rec.cells,
+        gauge_lambda=np.asarray(gauge_rec.lams) if gauge_rec.cells else None,
         lam=state.lam.copy(), lam_at_rest=pore.lam_at_rest, deposition_time=deposition.time,
         rest_time=last_moving if not moving_now else math.nan,
         moving_fraction=history_moving[-1] if history_moving else 0.0,
         history_time=np.asarray(history_t), history_moving=np.asarray(history_moving),
-        history_ke=np.asarray(history_ke),
+        history_ke=np.asarray(history_ke), history_snout=np.asarray(history_snout),
         settings=dict(order=order, cfl=cfl, h_dry=setup.h_dry, arrival_depth=arrival_depth,
                       rest_ke_fraction=rest_ke_fraction, rest_duration=rest_duration, t_end=t_end,
                       deposit_threshold=float(deposit_threshold), deposit_ke_fraction=float(deposit_ke_fraction),

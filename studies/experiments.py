@@ -32,7 +32,9 @@ SAND = Material(phi_bed=29.0, phi_int=40.0, lambda0=0.0, rho=1600.0, rho_f=0.0, 
                 fluid_fraction=0.4, grain_diameter=5e-4)
 DEBRIS = Material(phi_bed=28.0, phi_int=42.0, lambda0=0.9, rho=2000.0, rho_f=1200.0, viscosity=0.1,
                   fluid_fraction=0.4, grain_diameter=0.01)
-DEBRIS_PORE = PorePressure(d_body=1e-4, d_snout=1e-2, ramp_time=1.0, snout_threshold=1e-3)
+# coarse snouts drain (docs/pore_pressure.md: the paper's snouts "sustained little or no positive pore fluid
+# pressure", and the records' fronts carry lambda 0.03-0.15); the hydrostatic target of physics.md is the option
+DEBRIS_PORE = PorePressure(d_body=1e-4, d_snout=1e-2, ramp_time=1.0, snout_threshold=1e-3, drained_snouts=True)
 
 
 @dataclass(frozen=True)

@@ -26,9 +26,12 @@ def _when(t, otherwise: str) -> str:
     return otherwise if t is None or not np.isfinite(t) else f"at t = {t:.2f} s"
 
 
-def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, drained_snouts: bool = False,
-        k_strain: float | None = None) -> Path:
-    """Simulate the nominal experiment and store the result arrays in ``out/result.npz``."""
+def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, snouts: str | None = None,
+        k_strain: float | None = None, snout_criterion: str | None = None) -> Path:
+    """Simulate the nominal experiment and store the result arrays in ``out/result.npz``.
+
+    ``snouts`` ("drained" or "hydrostatic") and ``snout_criterion`` ("gradient", "step", "none") override the
+    experiment's pore-pressure closure (None: the experiment's own, drained snouts on the gradient criterion)."""
     out.mkdir(parents=True, exist_ok=True)
     scene = exp.scene(dx)
     material = exp.material
@@ -36,9 +39,12 @@ def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, dra
         from dataclasses import replace as _replace
         material = _replace(material, k_strain=k_strain)
     pp = exp.pore_pressure
-    if pp is not None and drained_snouts:
+    if pp is not None:
         from dataclasses import replace
-        pp = replace(pp, drained_snouts=True)
+        if snouts is not None:
+            pp = replace(pp, drained_snouts=snouts == "drained")
+        if snout_criterion is not None:
+            pp = replace(pp, snout_criterion=snout_criterion)
     t = scene.terrain
     step = exp.map_times[0] / 4
     save = np.round(np.arange(step, exp.t_end + 1e-9, step), 9)
@@ -51,7 +57,9 @@ def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, dra
                 version=__version__, wall_time_s=wall, solver_wall_time_s=r.wall_time, steps=r.steps,
                 cell_updates=r.cell_updates, stop_reason=r.stop_reason, stop_rule=r.stop_rule, time=r.time,
                 deposition_time=r.deposition_time, rest_time=r.rest_time, moving_fraction=r.moving_fraction,
-                drained_snouts=drained_snouts, k_strain=material.k_strain, summary=summary, settings=r.settings)
+                drained_snouts=bool(pp is not None and pp.drained_snouts),
+                snout_criterion=pp.snout_criterion if pp is not None else None, k_strain=material.k_strain,
+                summary=summary, settings=r.settings)
     np.savez_compressed(
         out / "result.npz", x=t.x, y=t.y, z=t.z, depth=r.depth, u=r.u, v=r.v, max_depth=r.max_depth,
         max_speed=r.max_speed, arrival_time=r.arrival_time, walls=scene.walls, depth0=scene.depth,
@@ -217,7 +225,11 @@ def main(name: str, argv=None) -> None:
     ap.add_argument("--out", type=Path, default=Path("results") / name, help="folder for results and pictures")
     ap.add_argument("--dx", type=float, default=None, help="cell size (m); default the paper's")
     ap.add_argument("--order", type=int, default=1)
-    ap.add_argument("--drained-snouts", action="store_true", help="coarse snouts relax towards lambda = 0")
+    ap.add_argument("--snouts", choices=("drained", "hydrostatic"), default=None,
+                    help="what coarse snouts relax towards: lambda = 0 (drained, the debris-flow default) or "
+                         "rho_f / rho (hydrostatic, physics.md)")
+    ap.add_argument("--snout-criterion", choices=("gradient", "step", "none"), default=None,
+                    help="what fall of depth makes a coarse snout (default gradient > 0.001)")
     ap.add_argument("--k-strain", type=float, default=None,
                     help="mobilisation strain of k (default the material's, 0.04; 0: the paper's instantaneous "
                          "switch)")
@@ -225,7 +237,7 @@ def main(name: str, argv=None) -> None:
     a = ap.parse_args(argv)
     try:
         if not a.analyze_only:
-            run(EXPERIMENTS[name], a.out, a.dx, a.order, a.drained_snouts, a.k_strain)
+            run(EXPERIMENTS[name], a.out, a.dx, a.order, a.snouts, a.k_strain, a.snout_criterion)
         rep = analyze(a.out)
     except (ValueError, FileNotFoundError) as exc:
         raise SystemExit(f"error: {exc}") from None

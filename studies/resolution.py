@@ -1,6 +1,6 @@
 """Resolution study: the nominal experiment at cell sizes 2, 1, 1/2 (and with --finest 1/4) of the paper's.
 
-    python -m studies.resolution NAME [--out FOLDER] [--finest] [--drained-snouts]
+    python -m studies.resolution NAME [--out FOLDER] [--finest] [--snouts drained|hydrostatic]
 
 Writes ``resolution.txt`` (deposit metrics per cell size and their change between successive halvings) and
 ``profiles.png`` (final centre-line thickness per cell size).
@@ -29,15 +29,16 @@ def main(argv=None) -> None:
     ap.add_argument("name", choices=sorted(EXPERIMENTS))
     ap.add_argument("--out", type=Path, default=None)
     ap.add_argument("--finest", action="store_true", help="add a fourth level at 1/4 of the paper's cell size")
-    ap.add_argument("--drained-snouts", action="store_true")
+    ap.add_argument("--snouts", choices=("drained", "hydrostatic"), default=None,
+                    help="what coarse snouts relax towards (default: the experiment's, drained)")
     a = ap.parse_args(argv)
     exp = EXPERIMENTS[a.name]
     out = a.out or Path("results") / f"{a.name}_resolution"
     out.mkdir(parents=True, exist_ok=True)
     factors = (2.0, 1.0, 0.5) + ((0.25,) if a.finest else ())
     pp = exp.pore_pressure
-    if pp is not None and a.drained_snouts:
-        pp = replace(pp, drained_snouts=True)
+    if pp is not None and a.snouts is not None:
+        pp = replace(pp, drained_snouts=a.snouts == "drained")
     rows, profiles = [], []
     for f in factors:
         dx = exp.dx * f

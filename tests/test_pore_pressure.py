@@ -48,17 +48,22 @@ def test_lambda_pulse_advects_without_creating_or_losing_h_lambda():
     assert r.lam.max() <= 0.9 + 1e-12 and r.lam.min() >= 0.1 - 1e-12   # no new extrema
 
 
-def test_snout_flags_follow_the_four_criteria():
+@pytest.mark.parametrize("criterion", ["gradient", "step", "none"])
+def test_snout_flags_follow_the_four_criteria(criterion):
+    """Eqs 24a-d with each reading of "the depth falls": a gradient beyond 0.001, a fall of more than snout_step
+    across one cell (a gradient beyond snout_step / dx), or any fall."""
     rng = np.random.default_rng(4)
-    ny, nx = 12, 15
-    t = Terrain.plane(0.0, nx=nx, ny=ny, dx=0.1)
+    ny, nx, dx = 12, 15, 0.1
+    t = Terrain.plane(0.0, nx=nx, ny=ny, dx=dx)
     h = rng.uniform(0.01, 0.2, size=(ny, nx))
     u, v = rng.normal(size=(ny, nx)), rng.normal(size=(ny, nx))
     q = np.zeros((4, ny, nx))
     q[0], q[1], q[2] = h, h * u, h * v
     out = np.zeros((ny, nx), np.uint8)
-    eps = 1e-3
-    snout_flags(q, np.zeros((ny, nx), np.uint8), t.fx, t.fy, 1e-8, eps, 0, ny, 0, nx, out)
+    pp = PorePressure(snout_criterion=criterion, snout_step=0.02)
+    flagged, wet = snout_flags(q, np.zeros((ny, nx), np.uint8), t.fx, t.fy, 1e-8, *pp.snout_thresholds, 0, ny, 0,
+                               nx, out)
+    eps = {"gradient": 1e-3, "step": 0.02 / dx, "none": 0.0}[criterion]
     hp = np.pad(h, 1, mode="edge")
     dhdx = (hp[1:-1, 2:] - hp[1:-1, :-2]) / np.where((np.arange(nx) == 0) | (np.arange(nx) == nx - 1), 0.1, 0.2)
     dhdy = (hp[2:, 1:-1] - hp[:-2, 1:-1]) / np.where((np.arange(ny) == 0) | (np.arange(ny) == ny - 1), 0.1, 0.2)[:, None]
@@ -66,6 +71,56 @@ def test_snout_flags_follow_the_four_criteria():
         ((v < 0) & (dhdy > eps))
     np.testing.assert_array_equal(out.astype(bool), expect)
     assert 0 < expect.sum() < expect.size
+    assert (flagged, wet) == (expect.sum(), h.size)
+
+
+def _block_on_a_slope(initial_lambda, drained, lam_h=None):
+    t = Terrain.plane(31.0, nx=120, ny=10, dx=0.05)
+    h0 = np.zeros(t.shape)
+    h0[2:8, 10:40] = 0.02
+    pp = PorePressure(d_body=1e-4, d_snout=1e-2, ramp_time=0.0, drained_snouts=drained,
+                      initial=np.broadcast_to(initial_lambda, t.shape).copy(), lambda_hydrostatic=lam_h)
+    return t, Scene(t, h0), pp
+
+
+@pytest.mark.parametrize("t_end", [1.0, 3.0])
+def test_drained_material_gains_no_pore_pressure_without_a_source(t_end):
+    """A 2 cm layer at λ = 0 sliding with drained snouts: nothing raises λ (diffusion only dissipates).  Before
+    the fix the body relaxed back *up* towards ρ_f/ρ = 0.6: 0.28 at 1 s, 0.57 at 5 s."""
+    t, scene, pp = _block_on_a_slope(0.0, drained=True)
+    r = simulate(scene, Material(**DEBRIS), t_end, stop_at_rest=False, pore_pressure=pp)
+    wet = r.depth > 1e-4
+    assert wet.sum() > 100 and np.abs(r.u[wet]).max() > 0.5     # it flows
+    assert r.lam[wet].max() == 0.0
+
+
+@pytest.mark.parametrize("drained", [True, False])
+def test_the_highest_lambda_never_rises_after_the_ramp(drained):
+    """Advection averages hλ, relaxation lowers λ towards its target: the largest λ on the grid cannot grow,
+    whichever the snout target, from a field that starts below hydrostatic (drained) or above it."""
+    rng = np.random.default_rng(11)
+    lo, hi = (0.0, 0.5) if drained else (0.6, 0.9)
+    t, scene, pp = _block_on_a_slope(rng.uniform(lo, hi, size=(10, 120)), drained)
+    top = pp.initial[scene.depth > 0].max()
+    for t_end in (0.5, 2.0):
+        r = simulate(scene, Material(**DEBRIS), t_end, stop_at_rest=False, pore_pressure=pp)
+        wet = r.depth > 0
+        assert r.lam[wet].max() <= top + 1e-12
+        assert r.lam[wet].min() >= (0.0 if drained else 0.6 - 1e-12)
+
+
+def test_a_run_reports_its_snout_share_and_the_lambda_at_its_gauges():
+    t, scene, pp = _block_on_a_slope(0.9, drained=True)
+    pp = PorePressure(d_body=1e-4, d_snout=1e-2, ramp_time=0.5, drained_snouts=True)
+    r = simulate(scene, Material(**DEBRIS), 1.5, stop_at_rest=False, pore_pressure=pp, gauges=[(2.0, 0.0)])
+    during = r.history_time <= 0.5
+    assert np.all(np.isnan(r.history_snout[during]))           # no flags while λ ramps up
+    after = r.history_snout[~during]
+    assert np.all((after >= 0.0) & (after <= 1.0)) and after.max() > 0.0
+    j, i = r.gauge_cells[0]
+    assert r.gauge_lambda.shape == r.gauge_depth.shape and r.gauge_lambda[-1, 0] == r.lam[j, i]
+    dry = simulate(scene, Material(phi_bed=29.0, phi_int=40.0), 0.2, stop_at_rest=False)
+    assert np.all(np.isnan(dry.history_snout))
 
 
 def test_dry_scene_identical_with_or_without_the_model():

@@ -44,3 +44,29 @@ def test_analysis_reruns_on_stored_results(tmp_path):
     assert "runout" in rep["text"] and rep["meta"]["summary"]["mass_error"] < 1e-12
     # the sand comes to rest around the break in slope at the 100 cm mark, as the paper reports
     assert 0.9 < rep["meta"]["summary"]["centroid_x"] < 1.1
+
+
+def test_the_records_study_sets_each_reading_beside_the_records(tmp_path):
+    """Coarse grid, two readings.  The records' own summary is checked where the shared data are present; without
+    them the study says so and reports the runs.  Drained snouts must carry less pore pressure at the front of
+    the 66 m gauge than the hydrostatic target (they relax towards 0, the others towards 0.6)."""
+    import json
+    import subprocess
+    import sys
+
+    import numpy as np
+
+    from studies import usgs_flume_records as rec
+    rec.run(tmp_path, 1.0, ["drained", "hydrostatic"])
+    have = rec.DEFAULT_RECORDS.exists()
+    text = rec.analyze(tmp_path, rec.DEFAULT_RECORDS if have else tmp_path / "absent.csv")
+    assert (tmp_path / "records.png").exists() and (tmp_path / "report.txt").read_text() == text
+    assert ("| records | 6.02 |" in text) == have and ("records not found" in text) != have
+    meta = json.loads(str(np.load(tmp_path / "runs.npz")["meta"]))["readings"]
+    g = {k: m["gauges"]["66"] for k, m in meta.items()}
+    assert g["drained"]["lambda_front"] < 0.3 < 0.55 < g["hydrostatic"]["lambda_front"]
+    assert all(0.0 < m["snout_share_mean"] < 1.0 for m in meta.values())
+    bad = subprocess.run([sys.executable, "-m", "studies.usgs_flume_records", "--readings", "wet", "--out",
+                          str(tmp_path / "x")], capture_output=True, text=True)
+    assert bad.returncode == 2 and "unknown wet" in bad.stderr and "Traceback" not in bad.stderr
+    assert not (tmp_path / "x").exists()

@@ -108,3 +108,17 @@ def test_sobol_indices_from_a_reopened_store_follow_the_declared_order(tmp_path)
     swapped = ds.assign_attrs(varied_parameters='["phi_bed", "phi_int"]')
     with pytest.raises(ValueError, match="varies them in the order"):
         sobol_indices(swapped)
+
+
+def test_summary_names_the_categories_of_a_categorical_parameter():
+    from ensemble.stats import summary
+    from ensemble.task import parameter_attrs
+    h = np.zeros((6, 2, 2))
+    h[:, 0, 0] = [1.0, 2.0, 3.0, 10.0, 20.0, 30.0]
+    codes = np.array([0.0, 0.0, 0.0, 2.0, 2.0, 2.0])
+    ds = _dataset(h, [1, 1, 1, 1, 1, 2],
+                  coords={"snout_criterion": ("member", codes, parameter_attrs("snout_criterion"))}, design="grid")
+    line = next(ln for ln in summary(ds).splitlines() if "snout_criterion" in ln)
+    # the failed member (runout 30) counts among the members but not in the median
+    assert line.strip() == "parameter snout_criterion (categorical): gradient 3 (runout median 2), step 0, none 3 " \
+                           "(runout median 15)"
