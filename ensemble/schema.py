@@ -80,8 +80,27 @@ def _numeric(default, units: str, lo: float, hi: float, doc: str, lo_open: bool 
     return Field(default=default, description=doc, json_schema_extra={"runout_parameter": info})
 
 
+def _takes_number(annotation) -> bool:
+    """Whether a field's type admits a number and no string (pydantic would read "0.02" as 0.02 there)."""
+    args = getattr(annotation, "__args__", None)
+    if args is not None and getattr(annotation, "__origin__", None) is not Literal:
+        return any(_takes_number(a) for a in args) and str not in args
+    return annotation in (float, int)
+
+
 class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _numbers_are_not_strings(cls, data):
+        # a quoted number is a typo or a unit slipped in ("0.02 m"); read as a number it would hide either
+        if isinstance(data, dict):
+            for key, value in data.items():
+                f = cls.model_fields.get(key)
+                if f is not None and isinstance(value, str) and _takes_number(f.annotation):
+                    raise ValueError(f"{key} must be a number, not the string {value!r}")
+        return data
 
 
 class Numerics(_Strict):
@@ -220,7 +239,7 @@ class TruncNormal(_Distribution):
 
 
 Distribution = Annotated[Union[Uniform, LogUniform, Normal, TruncNormal], Field(discriminator="dist")]
-ParamSpec = Union[Fixed, Choice, Distribution, float]
+ParamSpec = Union[Fixed, Choice, Distribution, Annotated[float, Field(strict=True)]]
 
 
 def fixed_value(spec) -> float | None:

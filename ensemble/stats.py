@@ -138,9 +138,8 @@ def summary(ds: xr.Dataset) -> str:
              f"created {ds.attrs.get('created')} by {ds.attrs.get('source')}"]
     for n in names:
         v = ds[n].values
-        labels = str(ds[n].attrs.get("flag_meanings", "")).split()
+        codes, labels = _flags(ds[n])
         if labels:                      # a categorical parameter: members and median runout per category
-            codes = list(ds[n].attrs.get("flag_values", range(len(labels))))
             runout = ds["runout"].values if "runout" in ds else np.full(v.shape, np.nan)
             parts = []
             for code, label in zip(codes, labels):
@@ -155,7 +154,7 @@ def summary(ds: xr.Dataset) -> str:
     if fixed:
         lines.append("  fixed: " + ", ".join(f"{k} = {v:g}" for k, v in fixed.items()))
     for var in ("runout", "travel_angle", "deposit_area", "max_thickness", "stop_time", "deposition_time",
-                "rest_time", "moving_fraction"):
+                "rest_time", "moving_fraction", "snout_share"):
         if var not in ds:
             continue
         d = runout_distribution(ds, var)
@@ -163,6 +162,12 @@ def summary(ds: xr.Dataset) -> str:
             lines.append(f"  {var} [{d['units']}]: median {d['median']:.4g}, 5-95 % {d['q05']:.4g} .. {d['q95']:.4g}"
                          f", mean {d['mean']:.4g} +/- {d['sd']:.4g}")
     lines += _stopping(ds)
+    if "gauge_surges" in ds:
+        s = successful(ds)["gauge_surges"].values
+        if s.size:
+            xs = ds["gauge_x"].values
+            lines.append("  surges per gauge (median / max over members): " + ", ".join(
+                f"x = {x:g} m: {np.nanmedian(s[:, k]):g} / {np.nanmax(s[:, k]):g}" for k, x in enumerate(xs)))
     if ds.attrs.get("design") == "saltelli" and np.all(st == 1):
         try:
             for n, v in sobol_indices(ds).items():

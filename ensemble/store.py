@@ -36,7 +36,7 @@ from solver._provenance import source_digest
 
 from .params import fixed, varied
 from .status import STATUS_MEANINGS
-from .task import MAP_ATTRS, SCALARS, STOP_CODES, gauge_times, parameter_attrs, solver_version
+from .task import GAUGE_ATTRS, MAP_ATTRS, SCALARS, STOP_CODES, gauge_times, parameter_attrs, solver_version
 
 warnings.filterwarnings("ignore", message=".*Consolidated metadata.*")
 
@@ -154,6 +154,11 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
         data["gauge_depth"] = (("member", "gauge", "gauge_time"),
                                da.full((n, len(g), len(tg)), np.nan, dtype="f4", chunks=-1),
                                dict(units="m", long_name="flow depth at the gauge, normal to the bed"))
+        data["gauge_lambda"] = (("member", "gauge", "gauge_time"),
+                                da.full((n, len(g), len(tg)), np.nan, dtype="f4", chunks=-1),
+                                dict(GAUGE_ATTRS["gauge_lambda"]))
+        data["gauge_surges"] = (("member", "gauge"), da.full((n, len(g)), np.nan, dtype="f4", chunks=-1),
+                                dict(GAUGE_ATTRS["gauge_surges"]))
     ds = xr.Dataset(data, coords=coords)
     src = Path(study.source_path).read_text() if study.source_path and Path(study.source_path).exists() else ""
     ds.attrs.update(

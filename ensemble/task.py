@@ -17,6 +17,7 @@ import solver
 from solver import simulate
 from solver._provenance import source_digest
 from solver.deposit import deposit_summary
+from solver.hydrograph import run_summary
 
 from .inputs import build_member_inputs
 from .schema import PARAMETERS
@@ -45,9 +46,16 @@ SCALARS = {
     "width": ("m", "extent of the deposit along y", "f8"),
     "mass_error": ("1", "relative volume balance error |V0 - V - V_out| / V0", "f8"),
     "volume_outflow": ("m3", "volume that left through open edges", "f8"),
+    "snout_share": ("1", "mean share of the wet cells flagged as coarse snouts per step after the ramp (NaN: λ "
+                    "does not evolve)", "f8"),
     "steps": ("1", "time steps taken", "i8"),
     "cell_updates": ("1", "cell updates computed", "i8"),
     "wall_time": ("s", "wall time of the solver call", "f8"),
+}
+GAUGE_ATTRS = {
+    "gauge_lambda": dict(units="1", long_name="basal pore-pressure ratio at the gauge"),
+    "gauge_surges": dict(units="1", long_name="surges at the gauge: depth peaks of prominence >= 10 % of the "
+                         "gauge's peak (solver.hydrograph); NaN: not computed"),
 }
 MAP_ATTRS = {
     "thickness": ("m", "final deposit thickness normal to the bed"),
@@ -88,7 +96,8 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
                 deposit_area=s["area"], volume=s["volume"],
                 max_thickness=s["max_thickness"], centroid_x=s["centroid_x"], centroid_y=s["centroid_y"],
                 length=s["length"], width=s["width"], mass_error=r.mass_error, volume_outflow=r.mass_outflow,
-                steps=r.steps, cell_updates=r.cell_updates, wall_time=r.wall_time)
+                snout_share=_finite_mean(r.history_snout), steps=r.steps, cell_updates=r.cell_updates,
+                wall_time=r.wall_time)
     data = {k: ("member", np.array([vals[k]], dtype=dt), dict(units=units, long_name=long_name))
             for k, (units, long_name, dt) in SCALARS.items()}
     data["status"] = ("member", np.array([STATUS_DONE], "i1"), {})
@@ -105,10 +114,22 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
                       for k in range(len(study.outputs.gauges))])
         data["gauge_depth"] = (("member", "gauge", "gauge_time"), g[None].astype(np.float32),
                                dict(units="m", long_name="flow depth at the gauge, normal to the bed"))
+        lam = np.stack([np.interp(tg, r.gauge_times, r.gauge_lambda[:, k], right=np.nan)
+                        for k in range(len(study.outputs.gauges))])
+        data["gauge_lambda"] = (("member", "gauge", "gauge_time"), lam[None].astype(np.float32),
+                                dict(GAUGE_ATTRS["gauge_lambda"]))
+        surges = [run_summary(r.gauge_times, r.gauge_depth[:, k], r.gauge_lambda[:, k]).surges
+                  for k in range(len(study.outputs.gauges))]
+        data["gauge_surges"] = (("member", "gauge"), np.array([surges], "f4"), dict(GAUGE_ATTRS["gauge_surges"]))
     ds = xr.Dataset(data, coords={"member": ("member", [index])})
     ds.attrs["reason"] = ""
     ds.attrs["task_wall_time"] = wall
     return ds
+
+
+def _finite_mean(a: np.ndarray) -> float:
+    a = a[np.isfinite(a)]
+    return float(a.mean()) if a.size else math.nan
 
 
 def failed_member(index: int, member_hash: int, reason: str, wall: float = 0.0) -> xr.Dataset:

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields
 
 EARTH_PRESSURE_MODES = ("switching", "active", "passive", "isotropic")
 
 
 def _check_range(name: str, value: float, lo: float, hi: float, lo_open=False, hi_open=False) -> float:
+    if isinstance(value, (str, bytes, bool)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number in {interval(lo, hi, lo_open, hi_open)}, got {value!r}")
     value = float(value)
     bad = not math.isfinite(value) or value < lo or value > hi or (lo_open and value == lo) or \
         (hi_open and value == hi)

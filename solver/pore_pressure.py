@@ -72,6 +72,8 @@ class PorePressure:
 
     def __post_init__(self):
         check_parameters(self)
+        if not isinstance(self.drained_snouts, (bool, np.bool_)):
+            raise ValueError(f"drained_snouts must be true or false, got {self.drained_snouts!r}")
         if self.initial is not None:
             a = np.asarray(self.initial, float)
             if not np.all(np.isfinite(a)) or a.min() < 0.0 or a.max() > 1.0:

@@ -11,6 +11,8 @@ from solver import Material, Scene, Terrain, simulate
     (dict(phi_bed=-1.0), ["phi_bed", "[0, 89]"]),
     (dict(lambda0=1.5), ["lambda0", "[0, 1]"]),
     (dict(earth_pressure="sideways"), ["earth_pressure"]),
+    (dict(phi_bed="28"), ["phi_bed must be a number", "'28'"]),
+    (dict(lambda0=True), ["lambda0 must be a number", "True"]),
     (dict(rho=2000.0, rho_f=2500.0), ["rho_f"]),
 ])
 def test_material_errors(kwargs, words):

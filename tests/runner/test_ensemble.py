@@ -50,6 +50,11 @@ def test_local_cluster_store_matches_direct_simulation(mini_study, tmp_path):
         np.testing.assert_array_equal(ds["thickness"].values[i], r.depth.astype(np.float32))
         np.testing.assert_array_equal(ds["max_depth"].values[i], r.max_depth.astype(np.float32))
         assert ds["stop_time"].values[i] == r.time and ds["steps"].values[i] == r.steps
+        from solver.hydrograph import run_summary
+        assert ds["gauge_surges"].values[i, 0] == run_summary(r.gauge_times, r.gauge_depth[:, 0],
+                                                              r.gauge_lambda[:, 0]).surges
+        lam = ds["gauge_lambda"].values[i]          # NaN after the run ended, λ0 = 0 before: dry sand
+        assert np.isfinite(lam).any() and np.all(lam[np.isfinite(lam)] == 0.0) and np.isnan(ds["snout_share"][i])
     # a second run finds everything stored and computes nothing
     again = run_study(study, out, workers=1, progress=False)
     assert again.computed == [] and again.skipped == 6

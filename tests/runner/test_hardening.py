@@ -194,7 +194,7 @@ def test_members_that_leave_no_deposit_say_so(mini_study, tmp_path, capsys):
     ('{ dist = "normal", mean = 29.0, sd = -1 }', ["parameters.phi_bed.sd: Input should be greater than 0", "-1"]),
     ('{ dist = "normal", mean = 29.0 }', ["parameters.phi_bed.sd: Field required"]),
     ('{ dist = "gauss", mean = 29.0, sd = 1.0 }', ["parameters.phi_bed:", "'gauss'", "'normal'"]),
-    ('{ value = "x" }', ["parameters.phi_bed.value: Input should be a valid number", "'x'"]),
+    ('{ value = "x" }', ["parameters.phi_bed: value must be a number, not the string 'x'"]),
     ('{ mean = 29.0 }', ["parameters.phi_bed: give a number", "{'mean': 29.0}"]),
 ])
 def test_a_bad_parameter_spec_is_one_line_naming_the_field(tmp_path, spec, words):
@@ -205,6 +205,30 @@ def test_a_bad_parameter_spec_is_one_line_naming_the_field(tmp_path, spec, words
     assert old in src
     p = tmp_path / "s.toml"
     p.write_text(src.replace(old, f"phi_bed = {spec}"))
+    with pytest.raises(ValueError) as info:
+        load_study(p)
+    msg = str(info.value)
+    assert len(msg.splitlines()) == 1, msg
+    for w in words:
+        assert w in msg, msg
+
+
+@pytest.mark.parametrize("experiment, body, words", [
+    ("sand_flume_wide", '[numerics]\ndx = "0.02"', ["numerics: dx must be a number, not the string '0.02'"]),
+    ("sand_flume_wide", '[outputs]\nthreshold = "1e-3"', ["threshold must be a number, not the string '1e-3'"]),
+    ("sand_flume_wide", '[design]\nn = "8"', ["n must be a number, not the string '8'"]),
+    ("sand_flume_wide", '[material]\nphi_bed = "28"', ["phi_bed must be a number in [0, 89], got '28'"]),
+    ("usgs_flume_unconfined", '[pore_pressure]\nd_snout = "0.01"', ["d_snout must be a number", "'0.01'"]),
+    ("usgs_flume_unconfined", '[pore_pressure]\ndrained_snouts = "yes"',
+     ["drained_snouts must be true or false, got 'yes'"]),
+    ("usgs_flume_unconfined", '[pore_pressure]\nsnout_criterion = "steep"',
+     ["snout_criterion must be one of 'gradient' (0), 'step' (1), 'none' (2), got 'steep'"]),
+    ("sand_flume_wide", '[parameters]\nphi_bed = { value = "28" }', ["value must be a number, not the string '28'"]),
+])
+def test_a_quoted_number_is_refused_not_read_as_a_number(tmp_path, experiment, body, words):
+    """"0.02" is a typo or a unit that slipped ("0.02 m"): reading it as 0.02 would hide either."""
+    p = tmp_path / "s.toml"
+    p.write_text(f'name = "s"\n[scene]\nexperiment = "{experiment}"\n{body}\n')
     with pytest.raises(ValueError) as info:
         load_study(p)
     msg = str(info.value)
