@@ -89,19 +89,25 @@ class PorePressure:
 
 
 @njit(inline="always", cache=True, error_model="numpy")
-def is_snout(u, v, dhdx, dhdy, ex, ey):
-    """Denlinger & Iverson (2001) eqs 24a-d: the depth falls in the direction of flow, by more than ``ex`` (x) or
-    ``ey`` (y) per unit bed distance."""
-    return (u > 0.0 and dhdx < -ex) or (u < 0.0 and dhdx > ex) or (v > 0.0 and dhdy < -ey) or \
-        (v < 0.0 and dhdy > ey)
+def is_snout(hu, hv, dx, dy, tx, ty):
+    """Denlinger & Iverson (2001) eqs 24a-d: the depth falls in the direction of flow.
+
+    Written without a division: ``hu``, ``hv`` carry the sign of the velocity (h > 0), ``dx = h_E - h_W`` and
+    ``dy = h_N - h_S`` are the depth differences across the cell, and ``tx``, ``ty`` the thresholds on them
+    (a gradient threshold times the distance between the neighbours used, plus a step threshold per cell).
+    """
+    return (hu > 0.0 and dx < -tx) or (hu < 0.0 and dx > tx) or (hv > 0.0 and dy < -ty) or \
+        (hv < 0.0 and dy > ty)
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def snout_flags(q, wall, fx, fy, h_dry, eps, step, j0, j1, i0, i1, out):
-    """1 where a wet cell is a coarse snout, else 0 (depth gradients from q[H], velocities from q[HU], q[HV]).
+    """1 where a wet cell is a coarse snout, else 0 (depth differences from q[H], velocity signs from q[HU],
+    q[HV]).
 
-    The threshold on the gradient is ``eps + step / spacing``: ``eps`` alone is the gradient criterion, ``step``
-    alone a fall of ``step`` metres across one cell (``spacing``: the mean distance to the neighbours used).
+    A cell is flagged where the central depth gradient (one-sided next to walls and edges) falls beyond
+    ``eps + step / spacing`` in the flow direction: ``eps`` alone is the gradient criterion, ``step`` alone a
+    fall of ``step`` metres per cell spacing (``spacing``: the mean distance to the neighbours used).
     Returns (flagged cells, wet cells) in the box.
     """
     ny, nx = q.shape[1], q.shape[2]
@@ -116,37 +122,23 @@ def snout_flags(q, wall, fx, fy, h_dry, eps, step, j0, j1, i0, i1, out):
             if h <= h_dry or wall[j, i] != 0:
                 continue
             wet += 1
-            he = h
-            hw = h
-            de = 0.0
-            dw = 0.0
-            sides_x = 0
+            dx = 0.0            # h_E - h_W over the neighbours that are not walls
+            tx = 0.0
             if i + 1 < nx and wall[j, i + 1] == 0:
-                he = q[H, j, i + 1]
-                de = fx[DIST, j, i + 1]
-                sides_x += 1
+                dx += q[H, j, i + 1] - h
+                tx += eps * fx[DIST, j, i + 1] + step
             if i >= 1 and wall[j, i - 1] == 0:
-                hw = q[H, j, i - 1]
-                dw = fx[DIST, j, i]
-                sides_x += 1
-            hn = h
-            hs = h
-            dn = 0.0
-            ds = 0.0
-            sides_y = 0
+                dx += h - q[H, j, i - 1]
+                tx += eps * fx[DIST, j, i] + step
+            dy = 0.0
+            ty = 0.0
             if j + 1 < ny and wall[j + 1, i] == 0:
-                hn = q[H, j + 1, i]
-                dn = fy[DIST, j + 1, i]
-                sides_y += 1
+                dy += q[H, j + 1, i] - h
+                ty += eps * fy[DIST, j + 1, i] + step
             if j >= 1 and wall[j - 1, i] == 0:
-                hs = q[H, j - 1, i]
-                ds = fy[DIST, j, i]
-                sides_y += 1
-            dhdx = (he - hw) / (de + dw) if de + dw > 0.0 else 0.0
-            dhdy = (hn - hs) / (dn + ds) if dn + ds > 0.0 else 0.0
-            ex = eps + (step * sides_x / (de + dw) if de + dw > 0.0 else 0.0)
-            ey = eps + (step * sides_y / (dn + ds) if dn + ds > 0.0 else 0.0)
-            if is_snout(q[HU, j, i] / h, q[HV, j, i] / h, dhdx, dhdy, ex, ey):
+                dy += h - q[H, j - 1, i]
+                ty += eps * fy[DIST, j, i] + step
+            if is_snout(q[HU, j, i], q[HV, j, i], dx, dy, tx, ty):
                 out[j, i] = 1
                 flagged += 1
     return flagged, wet
