@@ -55,6 +55,7 @@ class EvolvingPorePressure:
         self.lam_at_rest = np.full(shape, np.nan)
         self.rest_after = model.ramp_time
         self.snout_share = float("nan")
+        self.snout_eps, self.snout_step = model.snout_thresholds
 
     def start(self, state: State) -> None:
         pp = self.model
@@ -76,9 +77,8 @@ class EvolvingPorePressure:
         else:
             if t < pp.ramp_time:    # the step that ends the ramp: start from lambda0, relax the remainder
                 set_uniform(q, lam, self.lambda0, j0, j1, i0, i1)
-            eps, step = pp.snout_thresholds
-            flagged, wet = snout_flags(q, setup.wall, setup.fx, setup.fy, setup.h_dry, eps, step, j0, j1, i0, i1,
-                                       self.snout)
+            flagged, wet = snout_flags(q, setup.wall, setup.fx, setup.fy, setup.h_dry, self.snout_eps,
+                                       self.snout_step, j0, j1, i0, i1, self.snout)
             self.snout_share = flagged / wet if wet else 0.0
             relax(q, lam, self.snout, self.lam_h, pp.d_body, pp.d_snout, pp.decay_constant,
                   t_new - max(t, pp.ramp_time), setup.h_dry, pp.drained_snouts, j0, j1, i0, i1)

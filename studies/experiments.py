@@ -18,7 +18,7 @@ Geometry notes (from the verification notes and the public D-Claw set-up of the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -62,6 +62,18 @@ class Experiment:
     @property
     def pore_pressure(self) -> PorePressure | None:
         return None if self.kind == "sand" else DEBRIS_PORE
+
+    def closure(self, snouts: str | None = None, snout_criterion: str | None = None) -> PorePressure | None:
+        """The experiment's pore-pressure model with what coarse snouts relax towards (``"drained"`` or
+        ``"hydrostatic"``) and the snout criterion overridden where given (None: the experiment's own)."""
+        pp = self.pore_pressure
+        if pp is None:
+            return None
+        if snouts is not None:
+            pp = replace(pp, drained_snouts=snouts == "drained")
+        if snout_criterion is not None:
+            pp = replace(pp, snout_criterion=snout_criterion)
+        return pp
 
     def scene(self, dx: float | None = None) -> Scene:
         dx = self.dx if dx is None else dx

@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -34,17 +35,8 @@ def run(exp: Experiment, out: Path, dx: float | None = None, order: int = 1, sno
     experiment's pore-pressure closure (None: the experiment's own, drained snouts on the gradient criterion)."""
     out.mkdir(parents=True, exist_ok=True)
     scene = exp.scene(dx)
-    material = exp.material
-    if k_strain is not None:
-        from dataclasses import replace as _replace
-        material = _replace(material, k_strain=k_strain)
-    pp = exp.pore_pressure
-    if pp is not None:
-        from dataclasses import replace
-        if snouts is not None:
-            pp = replace(pp, drained_snouts=snouts == "drained")
-        if snout_criterion is not None:
-            pp = replace(pp, snout_criterion=snout_criterion)
+    material = exp.material if k_strain is None else replace(exp.material, k_strain=k_strain)
+    pp = exp.closure(snouts, snout_criterion)
     t = scene.terrain
     step = exp.map_times[0] / 4
     save = np.round(np.arange(step, exp.t_end + 1e-9, step), 9)

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -36,9 +35,7 @@ def main(argv=None) -> None:
     out = a.out or Path("results") / f"{a.name}_resolution"
     out.mkdir(parents=True, exist_ok=True)
     factors = (2.0, 1.0, 0.5) + ((0.25,) if a.finest else ())
-    pp = exp.pore_pressure
-    if pp is not None and a.snouts is not None:
-        pp = replace(pp, drained_snouts=a.snouts == "drained")
+    pp = exp.closure(a.snouts)
     rows, profiles = [], []
     for f in factors:
         dx = exp.dx * f

@@ -205,8 +205,13 @@ def test_a_bad_parameter_spec_is_one_line_naming_the_field(tmp_path, spec, words
     assert old in src
     p = tmp_path / "s.toml"
     p.write_text(src.replace(old, f"phi_bed = {spec}"))
+    _refused_in_one_line(p, words)
+
+
+def _refused_in_one_line(study_file, words):
+    """Loading the study file raises one line that holds every one of ``words``."""
     with pytest.raises(ValueError) as info:
-        load_study(p)
+        load_study(study_file)
     msg = str(info.value)
     assert len(msg.splitlines()) == 1, msg
     for w in words:
@@ -229,9 +234,4 @@ def test_a_quoted_number_is_refused_not_read_as_a_number(tmp_path, experiment, b
     """"0.02" is a typo or a unit that slipped ("0.02 m"): reading it as 0.02 would hide either."""
     p = tmp_path / "s.toml"
     p.write_text(f'name = "s"\n[scene]\nexperiment = "{experiment}"\n{body}\n')
-    with pytest.raises(ValueError) as info:
-        load_study(p)
-    msg = str(info.value)
-    assert len(msg.splitlines()) == 1, msg
-    for w in words:
-        assert w in msg, msg
+    _refused_in_one_line(p, words)
