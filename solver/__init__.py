@@ -14,6 +14,7 @@ numpy arrays in and out, numba kernels inside; no dask, zarr or xarray here.
 from . import _vectorize  # noqa: F401  (before any kernel is compiled)
 from . import _jit_cache  # noqa: F401  (clears stale cache entries before any kernel is loaded)
 from ._provenance import source_digest
+from .dilatancy import Dilatancy
 from .material import Material
 from .pore_pressure import PorePressure
 from .scene import Scene
@@ -21,5 +22,5 @@ from .simulation import Result, simulate
 from .terrain import Terrain, write_ascii_grid
 
 __version__ = "0.2.0"
-__all__ = ["Material", "PorePressure", "Result", "Scene", "Terrain", "simulate", "write_ascii_grid", "source_digest",
+__all__ = ["Dilatancy", "Material", "PorePressure", "Result", "Scene", "Terrain", "simulate", "write_ascii_grid", "source_digest",
            "__version__"]

@@ -79,8 +79,10 @@ class State:
 
 
 def make_setup(scene: Scene, material: Material, order: int = 1, h_dry: float | None = None,
-               tracer: bool = False) -> Setup:
-    """The fixed part of a run of ``scene`` with ``material``; ``tracer``: λ is carried with the flow."""
+               tracer: bool = False, transverse: bool | None = None) -> Setup:
+    """The fixed part of a run of ``scene`` with ``material``; ``tracer``: λ is carried with the flow;
+    ``transverse``: the transverse-shear source (None: wherever the grid has more than one row; False for models
+    without it, as the dilatancy model's κ = 1 momentum equations)."""
     t = scene.terrain
     ny, nx = t.shape
     hmax = float(scene.depth.max()) if scene.depth.size else 0.0
@@ -99,7 +101,8 @@ def make_setup(scene: Scene, material: Material, order: int = 1, h_dry: float | 
         tanphi=math.tan(math.radians(material.phi_bed)), sin_phi_int=math.sin(math.radians(material.phi_int)),
         visc=material.viscous_coefficient, h_dry=float(h_dry), h_tol=1e-12 * max(hmax, 1e-300),
         h_film=material.grain_diameter,
-        k_strain=material.k_strain, do_y=ny > 1, curvature=t.curved, transverse=ny > 1, tracer=bool(tracer),
+        k_strain=material.k_strain, do_y=ny > 1, curvature=t.curved,
+        transverse=ny > 1 if transverse is None else bool(transverse) and ny > 1, tracer=bool(tracer),
         order=order, margin=2 + (order == 2))
 
 

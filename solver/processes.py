@@ -1,14 +1,19 @@
 """Processes that act on the state between steps; today the basal pore pressure (``physics.md`` sec. 7).
 
-:func:`pore_pressure_process` gives :class:`EvolvingPorePressure` when λ evolves and :class:`ConstantPorePressure`
-(a no-op: λ stays ``lambda0`` and no pore-pressure kernel runs) for a dry material or without a
-:class:`~solver.pore_pressure.PorePressure` model.
+:func:`pore_pressure_process` gives :class:`EvolvingPorePressure` when λ evolves by the paper's closure,
+:class:`~solver.dilatancy.DilatantPorePressure` for the dilatancy model (:class:`~solver.dilatancy.Dilatancy`),
+and :class:`ConstantPorePressure` (a no-op: λ stays ``lambda0`` and no pore-pressure kernel runs) for a dry
+material or without a model.
+
+A process says whether the stepper carries hλ (``tracer``) and whether it needs the step's face mass fluxes
+(``keep_mass_flux``); :meth:`after_step` gets the stepper.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from .dilatancy import DilatantPorePressure, Dilatancy
 from .material import Material
 from .plan import State
 from .pore_pressure import PorePressure, record_rest, relax, set_uniform, snout_flags
@@ -19,6 +24,7 @@ class ConstantPorePressure:
     """λ = λ0 everywhere, all the time: nothing to do."""
 
     tracer = False
+    keep_mass_flux = False
     rest_after = 0.0        # the fixed-point rest rule may fire from the start
     lam_at_rest = None
     snout_share = float("nan")
@@ -26,7 +32,11 @@ class ConstantPorePressure:
     def start(self, state: State) -> None:
         pass
 
-    def after_step(self, state: State, setup, t: float, t_new: float, box) -> None:
+    def lambda_of(self, state: State) -> np.ndarray:
+        """The basal pore-pressure ratio p_b / σ of each cell (the array itself, updated in place)."""
+        return state.lam
+
+    def after_step(self, state: State, setup, t: float, t_new: float, box, stepper=None) -> None:
         pass
 
 
@@ -41,6 +51,7 @@ class EvolvingPorePressure:
     """
 
     tracer = True
+    keep_mass_flux = False
 
     def __init__(self, model: PorePressure, material: Material, shape):
         self.model = model
@@ -57,6 +68,10 @@ class EvolvingPorePressure:
         self.snout_share = float("nan")
         self.snout_eps, self.snout_step = model.snout_thresholds
 
+    def lambda_of(self, state: State) -> np.ndarray:
+        """The basal pore-pressure ratio p_b / σ of each cell (the array itself, updated in place)."""
+        return state.lam
+
     def start(self, state: State) -> None:
         pp = self.model
         if pp.ramp_time > 0.0:
@@ -67,7 +82,7 @@ class EvolvingPorePressure:
             state.lam[:] = self.lambda0
         state.q[HL] = state.q[H] * state.lam
 
-    def after_step(self, state: State, setup, t: float, t_new: float, box) -> None:
+    def after_step(self, state: State, setup, t: float, t_new: float, box, stepper=None) -> None:
         """λ after the step from t to t_new over ``box``: the ramp, or snout flags and relaxation."""
         pp = self.model
         j0, j1, i0, i1 = box
@@ -85,8 +100,13 @@ class EvolvingPorePressure:
         record_rest(q, lam, self.was_moving, self.lam_at_rest, setup.h_dry, j0, j1, i0, i1)
 
 
-def pore_pressure_process(model: PorePressure | None, material: Material, shape):
-    """The process for this run: evolving λ only with a model and a material that is not dry."""
+def pore_pressure_process(model: PorePressure | Dilatancy | None, material: Material, shape):
+    """The process for this run: the dilatancy model; evolving λ by the paper's closure only with a model and a
+    material that is not dry; else none."""
+    if isinstance(model, Dilatancy):
+        return DilatantPorePressure(model, material, shape)
     if model is None or material.dry:
         return ConstantPorePressure()
+    if not isinstance(model, PorePressure):
+        raise ValueError(f"pore_pressure must be a PorePressure, a Dilatancy or None, got {type(model).__name__}")
     return EvolvingPorePressure(model, material, shape)

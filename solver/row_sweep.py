@@ -474,10 +474,17 @@ def _edge_dot(St, sb, la, mt, G, g):
     return s
 
 
+@njit(inline="always", **_JIT)
+def _keep_y(G, g, la, mt, ca, jf, mfy):
+    """The mass fluxes of the y faces ``jf`` of the strip's box columns into ``mfy[jf]``."""
+    for n in range(mt):
+        mfy[jf, _u(ca + n)] = G[_u(g + FH * W + la + n)]
+
+
 @njit(**_JIT)
 def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k_pass, mode, tanphi, sin_phi_int,
                 visc, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse,
-                tracer, strain_k, dt_prev, dt, stats_t, rate_y_t):
+                tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx, mfy):
     """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row)."""
     ny, nx = q.shape[1], q.shape[2]
     la = ca - t * TW + 2
@@ -495,6 +502,8 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
         r = _y_faces(R, K, St, t, ny, ja, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G, (ja % 2) * NFLUX * W)
         if first:
             rate_y_t[t, ja] = r
+        if keep_mass_flux:
+            _keep_y(G, (ja % 2) * NFLUX * W, la, mt, ca, ja, mfy)
     x_lo = ca == 0 and open_x_lo
     x_hi = ca + mt == nx and open_x_hi
     for j in range(ja, jb):
@@ -506,6 +515,8 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
         if do_y:
             rate_y_t[t, j + 1] = _y_faces(R, K, St, t, ny, j + 1, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G,
                                           gN)
+            if keep_mass_flux:
+                _keep_y(G, gN, la, mt, ca, j + 1, mfy)
         sC = j % 4
         kC = j % 2
         r0 = sC * NRING * W
@@ -516,6 +527,9 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
                    mt + 1, x_lo, x_hi, False, tanphi, h_dry, Y)
         st = stats_t[t, j]
         st[ST_RATE_X] = _row_max(Y[FS * W + la - 1:FS * W + la + mt])
+        if keep_mass_flux:
+            for n in range(mt + 1):         # local face la - 1 + n is grid x face ca + n
+                mfx[j, _u(ca + n)] = Y[_u(FH * W + la - 1 + n)]
         _update_row(R, K, St, Y, G, gS, gN, (j - 1) % 4, sC, (j + 1) % 4, kC, sb, _srow(t, ny, j + 1), la, mt, dt,
                     tanphi, sin_phi_int, visc, h_dry, h_tol, do_y, curvature, transverse, tracer, O)
         _row_stats(O, R, sC, St, sb, la, mt, ca, h_film, st)
@@ -540,13 +554,16 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
 @njit(parallel=True, **_JIT)
 def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, h_dry, h_tol, h_film,
               open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse, tracer, strain_k, dt_prev,
-              dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y):
+              dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y, keep_mass_flux, mfx, mfy):
     """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
 
     The box is cut into strips of TW columns and each strip into ``nthreads`` blocks of rows, one task each.
     Writes the per-row statistics (the ``ST_*`` columns of :mod:`solver.state`, reduced over the strips into
     ``stats``) and the per-y-face ``max |S| L/A`` into ``rate_y[j0 .. j1]``; with
-    ``strain_k > 0`` the new k into ``kap_out``.  ``dt = 0`` computes only the rates (and ``qn = q``)."""
+    ``strain_k > 0`` the new k into ``kap_out``; with ``keep_mass_flux`` the mass flux h v_n of every x face of the
+    box into ``mfx[j, f]`` (face f between columns f-1 and f) and of every y face into ``mfy[f, i]``, for what
+    carries its own fields with the flow (:mod:`solver.dilatancy`).  ``dt = 0`` computes only the rates (and
+    ``qn = q``)."""
     nrows = j1 - j0
     t0 = i0 // TW
     nt = (i1 - 1) // TW + 1 - t0
@@ -562,7 +579,8 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
         if ja < jb:
             _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, cb - ca, ja, jb, ch == 0, k_act, k_pass, mode, tanphi,
                         sin_phi_int, visc, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
-                        curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t)
+                        curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx,
+                        mfy)
     _reduce_strips(stats_t, rate_y_t, t0, t0 + nt, j0, j1, do_y, stats, rate_y)
 
 

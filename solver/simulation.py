@@ -19,6 +19,7 @@ import numpy as np
 from .box import active_box, box_after_step
 from .material import Material
 from .plan import initial_state, make_setup
+from .dilatancy import Dilatancy
 from .pore_pressure import PorePressure
 from .processes import pore_pressure_process
 from .recorders import Gauges, Maxima, Snapshots
@@ -49,6 +50,8 @@ class Result:
     positivity_retries: int = 0
     cfl_retries: int = 0            # first-order steps redone because their Courant number came out above 1
     mass_clipped: float = 0.0
+    volume_dilated: float = 0.0     # m^3 that dilation added to the flow (dilatancy model; < 0: contraction)
+    solid_fraction: np.ndarray | None = None   # m of each cell at the end (dilatancy model)
     snapshot_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     snapshots: np.ndarray | None = None
     gauge_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -73,10 +76,11 @@ class Result:
 
     @property
     def mass_error(self) -> float:
-        """Relative volume balance error ``|V0 - V_final - V_out| / V0``."""
+        """Relative volume balance error ``|V0 + V_dilated - V_final - V_out| / V0``."""
         if self.mass_initial == 0.0:
             return 0.0
-        return abs(self.mass_initial - self.mass_final - self.mass_outflow) / self.mass_initial
+        return abs(self.mass_initial + self.volume_dilated - self.mass_final - self.mass_outflow) / \
+            self.mass_initial
 
 
 def _check(name, value, lo, hi, lo_open=True, hi_open=False):
@@ -91,7 +95,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
              stop_at_rest: bool = True, *, h_dry: float | None = None, save_times=(), gauges=(),
              track_maxima: bool = True, arrival_depth: float | None = None, rest_ke_fraction: float = 1e-6,
              rest_duration: float = 0.5, max_steps: int = 50_000_000,
-             pore_pressure: PorePressure | None = None, deposit_threshold: float | None = None,
+             pore_pressure: PorePressure | Dilatancy | None = None, deposit_threshold: float | None = None,
              deposit_ke_fraction: float = 1e-3, deposit_window: float | None = None,
              max_wall_time: float | None = None) -> Result:
     """Run one debris-flow simulation from release (t = 0) to ``t_end`` or until the mass stops.
@@ -117,6 +121,10 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         ramp to ``material.lambda0``, then advection and diffusive relaxation).  Without it, or for a dry
         material (λ0 = 0 and no fluid), λ stays the constant ``material.lambda0`` and none of that code runs.
         With it, the fixed-point rest rule is only applied after the ramp (a rising λ can remobilise a pile).
+        A :class:`~solver.dilatancy.Dilatancy` runs the dilatancy model instead (solid fraction and basal pore
+        pressure carried with the flow, D-Claw's source step and momentum equations with κ = 1; the material gives
+        φ_bed, ρ_f and the viscosity): ``Result.lam`` is then p_b / (ρ g_z h), ``Result.solid_fraction`` holds m
+        and ``Result.volume_dilated`` the volume dilation added.
     deposit_threshold : thickness (m) of the isopach whose footprint the deposition rule watches; default 1e-2 of
         the deepest release.
     deposit_ke_fraction, deposit_window : the deposition rule: kinetic energy below this fraction of its peak and
@@ -151,10 +159,13 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
             max(gz * hmax, 1e-300))
     _check("deposit_window", float(deposit_window), 0.0, math.inf, hi_open=True)
     pore = pore_pressure_process(pore_pressure, material, (ny, nx))
-    setup = make_setup(scene, material, order, h_dry, tracer=pore.tracer)
+    dilatant = isinstance(pore_pressure, Dilatancy)
+    if dilatant:
+        material = pore_pressure.kernel_material(material)
+    setup = make_setup(scene, material, order, h_dry, tracer=pore.tracer, transverse=False if dilatant else None)
     state = initial_state(scene, material, setup)
     pore.start(state)
-    stepper = make_stepper(setup, state, cfl)
+    stepper = make_stepper(setup, state, cfl, keep_mass_flux=pore.keep_mass_flux)
     q = state.q
     if arrival_depth is None:
         arrival_depth = 1e-3 * hmax
@@ -163,7 +174,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
 
     maxima = Maxima(q, setup.h_dry, arrival_depth) if track_maxima else None
     snapshots = Snapshots(q, save_times)
-    gauge_rec = Gauges(q, [terrain.cell_index(*p) for p in gauges], state.lam)
+    gauge_rec = Gauges(q, [terrain.cell_index(*p) for p in gauges], pore.lambda_of(state))
     recorders = [r for r in (maxima, gauge_rec if gauge_rec.cells else None) if r is not None]
     deposition = Deposition(deposit_ke_fraction, deposit_window)
     rules = [AtRest(after=pore.rest_after), KineticEnergy(rest_ke_fraction, rest_duration)] if stop_at_rest else []
@@ -204,7 +215,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         for target in (snapshots.next_time(), t_end):   # land exactly on the times asked for
             if math.isfinite(target) and abs(t_new - target) <= 1e-12 * max(1.0, target):
                 t_new = target
-        pore.after_step(state, setup, t, t_new, box)
+        pore.after_step(state, setup, t, t_new, box, stepper)
         t = t_new
         steps += 1
         for rec in recorders:
@@ -245,12 +256,14 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         arrival_time=maxima.arrival_time if maxima else None, mass_initial=mass0,
         mass_final=float(np.sum(h * area)), mass_outflow=outflow, wall_time=wall,
         positivity_retries=stepper.positivity_retries, cfl_retries=stepper.cfl_retries, mass_clipped=clipped,
+        volume_dilated=float(getattr(pore, "volume_change", 0.0)),
+        solid_fraction=pore.m.copy() if dilatant else None,
         snapshot_times=np.asarray(snapshots.times),
         snapshots=np.asarray(snapshots.depths) if snapshots.depths else None,
         gauge_times=np.asarray(gauge_rec.times),
         gauge_depth=np.asarray(gauge_rec.depths) if gauge_rec.cells else None, gauge_cells=gauge_rec.cells,
         gauge_lambda=np.asarray(gauge_rec.lams) if gauge_rec.cells else None,
-        lam=state.lam.copy(), lam_at_rest=pore.lam_at_rest, deposition_time=deposition.time,
+        lam=pore.lambda_of(state).copy(), lam_at_rest=pore.lam_at_rest, deposition_time=deposition.time,
         rest_time=last_moving if not moving_now else math.nan,
         moving_fraction=history_moving[-1] if history_moving else 0.0,
         history_time=np.asarray(history_t), history_moving=np.asarray(history_moving),
@@ -260,5 +273,6 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
                       deposit_threshold=float(deposit_threshold), deposit_ke_fraction=float(deposit_ke_fraction),
                       deposit_window=float(deposit_window), grain_diameter=material.grain_diameter,
                       curvature=setup.curvature, transverse=setup.transverse, y_sweep=setup.do_y,
-                      pore_pressure=pore.tracer),
+                      pore_pressure=pore.tracer or dilatant, pore_model=type(pore_pressure).__name__
+                      if pore_pressure is not None else None),
     )

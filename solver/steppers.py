@@ -37,10 +37,15 @@ class _Stepper:
     """What both steppers hold: the run's setup and state, the output :attr:`qn` of a trial step, its per-row
     statistics, and the counts of redone steps."""
 
-    def __init__(self, setup: Setup, state: State, cfl: float = 0.8):
+    def __init__(self, setup: Setup, state: State, cfl: float = 0.8, keep_mass_flux: bool = False):
         ny, nx = setup.shape
         self.setup, self.state, self.cfl = setup, state, cfl
         self.qn = state.q.copy()
+        # the mass flux h v_n through every x face (mfx[j, f]) and y face (mfy[f, i]) of the last step, for a
+        # process that carries fields of its own with the flow (solver.dilatancy); (1, 1) when nobody asks
+        self.keep_mass_flux = bool(keep_mass_flux)
+        self.mfx = np.zeros((ny, nx + 1) if keep_mass_flux else (1, 1))
+        self.mfy = np.zeros((ny + 1, nx) if keep_mass_flux else (1, 1))
         self.stats = np.zeros((ny, NSTAT))
         self.rate_y = np.zeros(ny + 1)
         self.cfl_retries = 0            # steps redone because their Courant number came out above CFL_MAX
@@ -58,8 +63,8 @@ class FirstOrder(_Stepper):
 
     stages = 1
 
-    def __init__(self, setup: Setup, state: State, cfl: float = 0.8):
-        super().__init__(setup, state, cfl)
+    def __init__(self, setup: Setup, state: State, cfl: float = 0.8, keep_mass_flux: bool = False):
+        super().__init__(setup, state, cfl, keep_mass_flux)
         ny, nx = setup.shape
         self.static = pack_static(setup.aux, setup.fx, setup.fy, setup.wall)
         self.stats_t = np.zeros((n_strips(nx), ny, NSTAT))
@@ -75,7 +80,7 @@ class FirstOrder(_Stepper):
         step_rows(q.q, p.qn, q.lam, q.kap, p.kap_next, p.static, s.k_act, s.k_pass, s.mode, s.tanphi,
                   s.sin_phi_int, s.visc, s.h_dry, s.h_tol, s.h_film, s.open_x[0], s.open_x[1], s.open_y[0], s.open_y[1],
                   s.do_y, s.curvature, s.transverse, s.tracer, s.k_strain, q.dt_prev, dt, j0, j1, i0, i1,
-                  numba.get_num_threads(), p.stats_t, p.rate_y_t, p.stats, p.rate_y)
+                  numba.get_num_threads(), p.stats_t, p.rate_y_t, p.stats, p.rate_y, p.keep_mass_flux, p.mfx, p.mfy)
         st = p.stats[j0:j1]
         rate = float(st[:, ST_RATE_X].max()) + (float(p.rate_y[j0:j1 + 1].max()) if s.do_y else 0.0)
         return dt * float(st[:, ST_OUT].sum()), float(st[:, ST_HMIN].min()) >= 0.0, rate
@@ -118,8 +123,8 @@ class SecondOrder(_Stepper):
 
     stages = 2
 
-    def __init__(self, setup: Setup, state: State, cfl: float = 0.8):
-        super().__init__(setup, state, cfl)
+    def __init__(self, setup: Setup, state: State, cfl: float = 0.8, keep_mass_flux: bool = False):
+        super().__init__(setup, state, cfl, keep_mass_flux)
         ny, nx = setup.shape
         self.qs = state.q.copy()
         self.vel = np.zeros((2, ny, nx))
@@ -183,9 +188,26 @@ class SecondOrder(_Stepper):
         out = 0.5 * dt * self._edge_outflow(box)
         if not self._update(q, q, self.qs, 0.0, dt, box, False):
             return 0.0, False, rate
+        if self.keep_mass_flux:
+            self._keep_mass_flux(box, 0.0)
         self.fluxes(self.qs, box, reuse_held=True)
+        if self.keep_mass_flux:
+            self._keep_mass_flux(box, 1.0)
         out += 0.5 * dt * self._edge_outflow(box)
         return out, self._update(q, self.qs, self.qn, 0.5, dt, box, True), rate
+
+    def _keep_mass_flux(self, box, stage: float) -> None:
+        """The step's mass flux is the mean of the two stages' (Heun): store half of stage 1's, then add half of
+        stage 2's."""
+        j0, j1, i0, i1 = box
+        p = self
+        if stage == 0.0:
+            p.mfx[j0:j1, i0:i1 + 1] = 0.5 * p.F[j0:j1, FH, i0:i1 + 1]
+            p.mfy[j0:j1 + 1, i0:i1] = 0.5 * p.G[j0:j1 + 1, FH, i0:i1] if self.setup.do_y else 0.0
+        else:
+            p.mfx[j0:j1, i0:i1 + 1] += 0.5 * p.F[j0:j1, FH, i0:i1 + 1]
+            if self.setup.do_y:
+                p.mfy[j0:j1 + 1, i0:i1] += 0.5 * p.G[j0:j1 + 1, FH, i0:i1]
 
     def step(self, box, dt_limit: float):
         """Fluxes of the state, dt = cfl / rate (at most ``dt_limit``), Heun's step, halvings if a depth would go
@@ -204,6 +226,6 @@ class SecondOrder(_Stepper):
         return dt, out
 
 
-def make_stepper(setup: Setup, state: State, cfl: float = 0.8):
-    """The stepper of ``setup.order``."""
-    return (FirstOrder if setup.order == 1 else SecondOrder)(setup, state, cfl)
+def make_stepper(setup: Setup, state: State, cfl: float = 0.8, keep_mass_flux: bool = False):
+    """The stepper of ``setup.order``; ``keep_mass_flux``: store every face's mass flux of the last step."""
+    return (FirstOrder if setup.order == 1 else SecondOrder)(setup, state, cfl, keep_mass_flux)

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from solver import Material, PorePressure, Scene, Terrain
+from solver import Dilatancy, Material, PorePressure, Scene, Terrain
 
 CITATION = ("Denlinger, R. P. and Iverson, R. M. (2001), Flow of variably fluidized granular masses across "
             "three-dimensional terrain: 2. Numerical predictions and experimental tests, J. Geophys. Res. 106(B1).")
@@ -35,6 +35,14 @@ DEBRIS = Material(phi_bed=28.0, phi_int=42.0, lambda0=0.9, rho=2000.0, rho_f=120
 # coarse snouts drain (docs/pore_pressure.md: the paper's snouts "sustained little or no positive pore fluid
 # pressure", and the records' fronts carry lambda 0.03-0.15); the hydrostatic target of physics.md is the option
 DEBRIS_PORE = PorePressure(d_body=1e-4, d_snout=1e-2, ramp_time=1.0, snout_threshold=1e-3, drained_snouts=True)
+
+# The dilatancy model (George & Iverson 2014) with its own parameter table: the D-Claw set-up of these gate
+# releases (dlgeorge/flume GateRelease1: DClaw_parameters.tex and setrun.py), not Table 1.  phi_bed 40.7 deg, pore
+# fluid 1100 kg/m^3 at 0.01 Pa s, m0 = 0.61 (rho = 2076 kg/m^3); the mixture's grain size as above
+DILATANCY = Dilatancy()
+DILATANCY_DEBRIS = DILATANCY.kernel_material(Material(
+    phi_bed=40.7, phi_int=40.7, rho=DILATANCY.density(DILATANCY.m0, 1100.0), rho_f=1100.0, viscosity=0.01,
+    fluid_fraction=1.0 - DILATANCY.m0, grain_diameter=0.01, earth_pressure="isotropic"))
 
 
 @dataclass(frozen=True)
@@ -57,18 +65,18 @@ class Experiment:
 
     @property
     def material(self) -> Material:
-        return SAND if self.kind == "sand" else DEBRIS
+        return {"sand": SAND, "debris": DEBRIS, "dilatancy": DILATANCY_DEBRIS}[self.kind]
 
     @property
-    def pore_pressure(self) -> PorePressure | None:
-        return None if self.kind == "sand" else DEBRIS_PORE
+    def pore_pressure(self) -> PorePressure | Dilatancy | None:
+        return {"sand": None, "debris": DEBRIS_PORE, "dilatancy": DILATANCY}[self.kind]
 
     def closure(self, snouts: str | None = None, snout_criterion: str | None = None) -> PorePressure | None:
         """The experiment's pore-pressure model with what coarse snouts relax towards (``"drained"`` or
         ``"hydrostatic"``) and the snout criterion overridden where given (None: the experiment's own)."""
         pp = self.pore_pressure
-        if pp is None:
-            return None
+        if not isinstance(pp, PorePressure):
+            return pp
         if snouts is not None:
             pp = replace(pp, drained_snouts=snouts == "drained")
         if snout_criterion is not None:
@@ -150,6 +158,10 @@ EXPERIMENTS = {
         "usgs_flume_confined", "USGS flume, walls extended 7.4 m across the runout (July 1995; paper Figs 4, 9)",
         0.25, 60.0, 0.04, 0.04, (2.0, 4.0, 6.0, 8.0, 10.0, 12.0), gauges=(2.0, 33.0, 67.0), kind="debris",
         confined_to=89.9),
+    "usgs_flume_dilatancy": Experiment(
+        "usgs_flume_dilatancy", "USGS flume, unconfined, with the dilatancy model (George & Iverson 2014; D-Claw's "
+        "parameter table)", 0.25, 60.0, 0.04, 0.04, (2.0, 4.0, 6.0, 8.0, 10.0, 12.0), gauges=(2.0, 33.0, 67.0),
+        kind="dilatancy"),
 }
 
 

@@ -46,6 +46,9 @@ READINGS = {
                                                                         "the flow direction makes a snout"),
     "all-drained": (dict(lambda_hydrostatic=0.0), "everything relaxes towards 0 (a drained surface over the "
                                                   "whole flow)"),
+    # a separate model, not a reading of the closure: its own parameter table (studies.experiments.DILATANCY)
+    "dilatancy": (None, "the dilatancy model of George & Iverson (2014), D-Claw's parameter table for these "
+                        "releases (phi_bed 40.7 deg, m0 0.61, m_crit 0.64, k 5e-9 m2, a 0.03, mu 0.01 Pa s)"),
 }
 DEFAULT_RECORDS = Path(__file__).resolve().parents[2] / "shared" / "data" / "usgs_flume" / "sg_smooth_gauges.csv"
 EXPERIMENT = "usgs_flume_unconfined"
@@ -88,9 +91,10 @@ def run(out: Path, dx: float | None, readings: list[str]) -> Path:
     arrays, meta = {}, dict(dx=scene.terrain.dx, experiment=EXPERIMENT, gauges=GAUGES, readings={})
     for name in readings:
         change, source = READINGS[name]
-        pp = replace(exp.pore_pressure, **change)
+        model = exp if change is not None else EXPERIMENTS["usgs_flume_dilatancy"]
+        pp = replace(exp.pore_pressure, **change) if change is not None else model.pore_pressure
         t0 = time.perf_counter()
-        r = simulate(scene, exp.material, T_END, pore_pressure=pp, gauges=[(g, 0.0) for g in GAUGES],
+        r = simulate(scene, model.material, T_END, pore_pressure=pp, gauges=[(g, 0.0) for g in GAUGES],
                      deposit_threshold=exp.threshold)
         wall = time.perf_counter() - t0
         s = deposit_summary(r, scene.terrain, exp.threshold, origin_x=exp.release_x)
@@ -142,9 +146,10 @@ def analyze(out: Path, records_file: Path) -> str:
               "wall (s) |", "| --- | --- | --- | --- | --- | --- | --- |"]
     for name, m in meta["readings"].items():
         runout = f"{m['runout']:.1f}" if math.isfinite(m["runout"]) else "no deposit"
-        lines.append(f"| {name} | {runout} | {m['max_thickness']:.3f} | {m['outflow_fraction']:.0%} | "
-                     f"{m['snout_share_mean']:.0%} / {m['snout_share_max']:.0%} | {m['steps']} | "
-                     f"{m['wall_time_s']:.0f} |")
+        flagged = f"{m['snout_share_mean']:.0%} / {m['snout_share_max']:.0%}" if math.isfinite(
+            m["snout_share_mean"]) else "- (no snouts in this model)"
+        lines.append(f"| {name} | {runout} | {m['max_thickness']:.3f} | {m['outflow_fraction']:.0%} | {flagged} | "
+                     f"{m['steps']} | {m['wall_time_s']:.1f} |")
     for g in GAUGES:
         key = f"{g:g}"
         lines += ["", f"gauge x = {g:g} m (in brackets: run minus records)", "",

@@ -17,8 +17,10 @@ def test_experiment_declares_a_valid_scene(name):
     assert scene.volume == pytest.approx(expected, rel=0.01)
     assert e.citation and e.description and e.map_times
     m = e.material
-    table1 = {"sand": (29.0, 40.0, 0.0, 1600.0), "debris": (28.0, 42.0, 0.9, 2000.0)}[e.kind]
-    assert (m.phi_bed, m.phi_int, m.lambda0, m.rho) == table1
+    # Table 1, or D-Claw's table for the dilatancy model (phi_bed 40.7, m0 0.61 of 2700 / 1100 kg/m^3 at hydrostatic)
+    table = {"sand": (29.0, 40.0, 0.0, 1600.0), "debris": (28.0, 42.0, 0.9, 2000.0),
+             "dilatancy": (40.7, 40.7, 1100.0 / 2076.0, 2076.0)}[e.kind]
+    assert (m.phi_bed, m.phi_int, m.lambda0, m.rho) == pytest.approx(table, rel=1e-12)
     pickle.loads(pickle.dumps(scene))
     # walls: the narrow gate leaves a 4 cm slot; the USGS walls end at 82.5 or 89.9 m
     t = scene.terrain
@@ -27,7 +29,7 @@ def test_experiment_declares_a_valid_scene(name):
         assert col.sum() == 1
         open_width = (~scene.walls[:, col]).sum() * t.dy
         assert open_width == pytest.approx(0.04, abs=t.dy)
-    if e.kind == "debris":
+    if e.kind != "sand":
         end = 82.5 if e.confined_to is None else e.confined_to
         last = t.x[scene.walls.any(axis=0)].max()
         assert end - t.dx <= last < end
