@@ -72,6 +72,7 @@ def member_hash(study: Study, values: dict[str, float], version: str) -> int:
     digest of the solver's sources and toolchain).  A stored member with the same hash is the same computation."""
     payload = dict(values={k: float(v).hex() for k, v in sorted(values.items())},
                    scene=study.scene.model_dump(), material=study.material, pore=study.pore_pressure,
+                   **({"dilatancy": study.dilatancy} if study.dilatancy is not None else {}),
                    numerics=study.numerics.model_dump(), outputs=study.outputs.model_dump(), version=version)
     digest = hashlib.sha256(json.dumps(payload, sort_keys=True, default=str).encode()).digest()
     return int.from_bytes(digest[:8], "little", signed=True)

@@ -1,10 +1,10 @@
 """The vocabulary of a study file: every parameter a member can vary, declared once, and the models of its sections.
 
 :data:`PARAMETERS` is not written here by hand: it is read from the declarations themselves, the numeric fields of
-:class:`solver.Material` and :class:`solver.PorePressure` (their dataclass ``metadata``: units, range, meaning,
-default), the fields of :class:`Numerics` below that a member can vary, and the scene's ``volume_scale``.  Study
-validation, the store's coordinate attributes and the README's table of parameters (:func:`markdown_table`;
-``python -m ensemble.schema`` prints it) are all generated from it.
+:class:`solver.Material`, :class:`solver.PorePressure` and :class:`solver.Dilatancy` (their dataclass
+``metadata``: units, range, meaning, default), the fields of :class:`Numerics` below that a member can vary, and
+the scene's ``volume_scale``.  Study validation, the store's coordinate attributes and the README's table of
+parameters (:func:`markdown_table`; ``python -m ensemble.schema`` prints it) are all generated from it.
 """
 
 from __future__ import annotations
@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
 from scipy import stats
 
+from solver.dilatancy import Dilatancy
 from solver.material import Material, interval, number, parameters
 from solver.pore_pressure import PorePressure
 
@@ -28,7 +29,7 @@ class Parameter:
     """One parameter a member can vary: where it belongs, its units, allowed range, meaning and default."""
 
     name: str
-    group: str                          # "material" | "pore_pressure" | "scene" | "numerics"
+    group: str                          # "material" | "pore_pressure" | "dilatancy" | "scene" | "numerics"
     units: str
     lo: float
     hi: float
@@ -139,11 +140,13 @@ PARAMETERS: dict[str, Parameter] = {
     p.name: p for p in (
         [_from_field(f, "material") for f in parameters(Material).values()]
         + [_from_field(f, "pore_pressure") for f in parameters(PorePressure).values()]
+        + [_from_field(f, "dilatancy") for f in parameters(Dilatancy).values()]
         + [VOLUME_SCALE] + _numerics_parameters())}
 
 
 # defaults that are not a plain number
-_SHOWN_DEFAULTS = {"dx": "the scene's", "lambda_hydrostatic": "rho_f / rho", "decay_constant": "π²/4"}
+_SHOWN_DEFAULTS = {"dx": "the scene's", "lambda_hydrostatic": "rho_f / rho", "decay_constant": "π²/4",
+                   "lambda_initial": "rho_f / rho"}
 
 
 def markdown_table() -> str:

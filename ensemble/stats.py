@@ -175,10 +175,30 @@ def summary(ds: xr.Dataset) -> str:
                              f"total {v['ST']:.2f} +/- {v['ST_conf']:.2f}")
         except ValueError as exc:
             lines.append(f"  Sobol indices: {exc}")
+        lines += _more_sobol(ds)
     maps = [v for v in ds.data_vars if ds[v].dims == ("member", "y", "x")]
     lines.append("  maps: " + (", ".join(maps) if maps else "none") + "; variables: " +
                  ", ".join(sorted(v for v in ds.data_vars if ds[v].dims == ("member",))))
     return "\n".join(lines)
+
+
+def _more_sobol(ds: xr.Dataset) -> list[str]:
+    """One line of first-order / total Sobol indices for the deepest deposit and the arrival at each gauge (where
+    every member has a finite value)."""
+    cases = [("max_thickness", ds)]
+    if "gauge_arrival" in ds:
+        cases += [(f"gauge_arrival at x = {x:g} m", ds.isel(gauge=k)) for k, x in enumerate(ds["gauge_x"].values)]
+    lines = []
+    for label, part in cases:
+        var = label.split(" ")[0]
+        try:
+            idx = sobol_indices(part, var)
+        except ValueError as exc:
+            lines.append(f"  Sobol indices of {label}: {exc}")
+            continue
+        lines.append(f"  Sobol indices of {label} (first order / total): " + ", ".join(
+            f"{n} {v['S1']:.2f} / {v['ST']:.2f}" for n, v in idx.items()))
+    return lines
 
 
 def _flags(da: xr.DataArray) -> tuple[list, list[str]]:

@@ -87,8 +87,8 @@ def study_digest(study) -> str:
 
 def constant_parameters(study, scene) -> dict[str, float]:
     """Every parameter of :data:`ensemble.schema.PARAMETERS` that the study does not vary, with the value all its
-    members share: fixed in [parameters], set in [material], [pore_pressure] or [numerics], or the built-in
-    scene's (or the solver's) own.  ``dx`` is the template scene's cell size; a value that is not a number (a
+    members share: fixed in [parameters], set in [material], [pore_pressure], [dilatancy] or [numerics], or the
+    built-in scene's (or the solver's) own.  ``dx`` is the template scene's cell size; a value that is not a number (a
     pore-pressure ratio left to follow rho_f / rho) is left out."""
     from .schema import PARAMETERS
     nominal = study.nominal_values()
@@ -102,8 +102,8 @@ def constant_parameters(study, scene) -> dict[str, float]:
             continue
         if p.group == "material":
             v = getattr(mat, name)
-        elif p.group == "pore_pressure":
-            v = getattr(pp, name) if pp is not None else None
+        elif p.group in ("pore_pressure", "dilatancy"):
+            v = getattr(pp, name, None) if pp is not None else None
         elif p.group == "numerics":
             v = num.get(name)
             if name == "dx" and v is None:
@@ -157,8 +157,9 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
         data["gauge_lambda"] = (("member", "gauge", "gauge_time"),
                                 da.full((n, len(g), len(tg)), np.nan, dtype="f4", chunks=-1),
                                 dict(GAUGE_ATTRS["gauge_lambda"]))
-        data["gauge_surges"] = (("member", "gauge"), da.full((n, len(g)), np.nan, dtype="f4", chunks=-1),
-                                dict(GAUGE_ATTRS["gauge_surges"]))
+        for name in ("gauge_surges", "gauge_arrival"):
+            data[name] = (("member", "gauge"), da.full((n, len(g)), np.nan, dtype="f4", chunks=-1),
+                          dict(GAUGE_ATTRS[name]))
     ds = xr.Dataset(data, coords=coords)
     src = Path(study.source_path).read_text() if study.source_path and Path(study.source_path).exists() else ""
     ds.attrs.update(

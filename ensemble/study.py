@@ -30,7 +30,7 @@ from pathlib import Path
 
 from pydantic import Field, ValidationError, field_validator, model_validator
 
-from solver import Material, PorePressure
+from solver import Dilatancy, Material, PorePressure
 
 from . import scenes
 from .schema import (PARAMETERS, Choice, Design, Numerics, Outputs, ParamSpec, SceneSpec, _Strict, fixed_value,
@@ -40,6 +40,7 @@ from .schema import (PARAMETERS, Choice, Design, Numerics, Outputs, ParamSpec, S
 # has no place in a TOML file)
 MATERIAL_KEYS = tuple(f.name for f in fields(Material))
 PORE_PRESSURE_KEYS = tuple(f.name for f in fields(PorePressure) if f.name != "initial")
+DILATANCY_KEYS = tuple(f.name for f in fields(Dilatancy))
 
 
 class Study(_Strict):
@@ -48,6 +49,7 @@ class Study(_Strict):
     scene: SceneSpec
     material: dict[str, float | str] = {}
     pore_pressure: dict[str, float | bool | str] | None = None
+    dilatancy: dict[str, float] | None = None
     numerics: Numerics = Numerics()
     outputs: Outputs = Outputs()
     parameters: dict[str, ParamSpec] = {}
@@ -63,6 +65,11 @@ class Study(_Strict):
     @classmethod
     def _pore_keys(cls, d):
         return d if d is None else _known_keys(d, PORE_PRESSURE_KEYS, "pore_pressure")
+
+    @field_validator("dilatancy")
+    @classmethod
+    def _dilatancy_keys(cls, d):
+        return d if d is None else _known_keys(d, DILATANCY_KEYS, "dilatancy")
 
     @field_validator("parameters")
     @classmethod
@@ -117,20 +124,51 @@ class Study(_Strict):
         kw = {f.name: getattr(base, f.name) for f in fields(Material)}
         kw.update(self.material)
         kw.update({k: v for k, v in values.items() if PARAMETERS[k].group == "material"})
+        if self.runs_dilatancy():
+            # κ = 1 momentum equations, no internal friction: phi_int has no role and follows phi_bed
+            kw.update(phi_int=kw["phi_bed"], earth_pressure="isotropic")
         return Material(**kw)
 
-    def member_pore_pressure(self, values: dict[str, float]) -> PorePressure | None:
-        """The built-in scene's pore-pressure model with [pore_pressure] and the member's values on top; None for
-        a study without one (then varying one of its parameters is an error, not silently ignored)."""
+    def runs_dilatancy(self) -> bool:
+        """Whether members run the dilatancy model: the scene's model, or a [dilatancy] section."""
+        src = self.scene_source()
+        return self.dilatancy is not None or isinstance(src.pore_pressure if src is not None else None, Dilatancy)
+
+    def member_pore_pressure(self, values: dict[str, float]) -> PorePressure | Dilatancy | None:
+        """The member's pore-pressure model: the built-in scene's, with [pore_pressure] and the member's values on
+        top; or the dilatancy model, where the scene runs it or the study has a [dilatancy] section, with that
+        section and the member's values on top.  None for a study without one (then varying one of its parameters
+        is an error, not silently ignored)."""
         src = self.scene_source()
         pp = src.pore_pressure if src is not None else None
+        if self.runs_dilatancy():
+            if self.pore_pressure is not None:
+                raise ValueError("[pore_pressure] sets the paper's closure, and this study runs the dilatancy model "
+                                 "(its scene's, or a [dilatancy] section): set the model's parameters in "
+                                 "[dilatancy], or remove it")
+            return self._dilatancy(pp, values)
         if self.pore_pressure is not None:
             pp = replace(pp, **self.pore_pressure) if pp is not None else PorePressure(**self.pore_pressure)
         over = {k: v for k, v in values.items() if PARAMETERS[k].group == "pore_pressure"}
         if over and pp is None:
             raise ValueError(f"parameters {sorted(over)} belong to the pore-pressure model, and this study has "
                              f"none: add a [pore_pressure] section (or remove them)")
+        wrong = sorted(k for k in values if PARAMETERS[k].group == "dilatancy")
+        if wrong:
+            runs = "the paper's closure" if pp is not None else "no pore-pressure model"
+            raise ValueError(f"parameters {wrong} belong to the dilatancy model, and this study runs {runs}: add a "
+                             f"[dilatancy] section (or remove them)")
         return replace(pp, **over) if over else pp
+
+    def _dilatancy(self, pp, values: dict[str, float]) -> Dilatancy:
+        wrong = sorted(k for k in values if PARAMETERS[k].group == "pore_pressure")
+        if wrong:
+            raise ValueError(f"parameters {wrong} belong to the paper's pore-pressure closure, and this study runs "
+                             f"the dilatancy model: vary its own parameters instead")
+        model = pp if isinstance(pp, Dilatancy) else Dilatancy()
+        over = dict(self.dilatancy or {})
+        over.update({k: v for k, v in values.items() if PARAMETERS[k].group == "dilatancy"})
+        return replace(model, **over) if over else model
 
     def member_numerics(self, values: dict[str, float]) -> dict:
         """``{dx, order, cfl, t_end}`` of one member: [numerics] with the member's values on top."""

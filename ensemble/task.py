@@ -56,6 +56,8 @@ GAUGE_ATTRS = {
     "gauge_lambda": dict(units="1", long_name="basal pore-pressure ratio at the gauge"),
     "gauge_surges": dict(units="1", long_name="surges at the gauge: depth peaks of prominence >= 10 % of the "
                          "gauge's peak (solver.hydrograph); NaN: not computed"),
+    "gauge_arrival": dict(units="s", long_name="arrival at the gauge: first time the depth exceeds 1 cm "
+                          "(solver.hydrograph); NaN: the flow never got there"),
 }
 MAP_ATTRS = {
     "thickness": ("m", "final deposit thickness normal to the bed"),
@@ -118,9 +120,11 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
                         for k in range(len(study.outputs.gauges))])
         data["gauge_lambda"] = (("member", "gauge", "gauge_time"), lam[None].astype(np.float32),
                                 dict(GAUGE_ATTRS["gauge_lambda"]))
-        surges = [run_summary(r.gauge_times, r.gauge_depth[:, k], r.gauge_lambda[:, k]).surges
-                  for k in range(len(study.outputs.gauges))]
-        data["gauge_surges"] = (("member", "gauge"), np.array([surges], "f4"), dict(GAUGE_ATTRS["gauge_surges"]))
+        summaries = [run_summary(r.gauge_times, r.gauge_depth[:, k], r.gauge_lambda[:, k])
+                     for k in range(len(study.outputs.gauges))]
+        for name, key in (("gauge_surges", "surges"), ("gauge_arrival", "arrival")):
+            data[name] = (("member", "gauge"), np.array([[getattr(g, key) for g in summaries]], "f4"),
+                          dict(GAUGE_ATTRS[name]))
     ds = xr.Dataset(data, coords={"member": ("member", [index])})
     ds.attrs["reason"] = ""
     ds.attrs["task_wall_time"] = wall
