@@ -6,7 +6,8 @@ Carried fields
 The solid volume fraction :math:`m` (as :math:`hm`) and the basal pore-fluid pressure :math:`p_b` (as
 :math:`h\lambda` with :math:`\lambda = p_b / (\rho g_z h)`), moved with the mass by the step's own face mass fluxes
 (upwind by their sign, :func:`transport`), so that :math:`h`, :math:`hm` and :math:`h\lambda` see the same
-fluxes and a uniform field stays uniform.  :math:`\rho = \rho_s m + \rho_f (1 - m)`.
+fluxes and a uniform field stays uniform; :math:`hm` exactly conservatively, λ kept within the values it is made
+of.  :math:`\rho = \rho_s m + \rho_f (1 - m)`.
 
 Source step (D-Claw's, frozen coefficients over a step, :func:`source`)
 ----------------------------------------------------------------------
@@ -144,19 +145,30 @@ def tan_psi(m, m_eq, speed, h, c1, shear0):
     return c1 * (m - m_eq) * math.tanh(2.0 * speed / h / shear0)
 
 
+TAN_MAX = math.tan(math.radians(89.9))
+
+
 @njit(inline="always", cache=True, error_model="numpy")
-def kernel_lambda(lam, tanpsi, phi, tanphi):
+def kernel_lambda(lam, tanpsi, tanphi):
     """λ_k with (1 - λ_k) tan φ = (1 - λ) tan(φ + ψ): the λ under which the kernels' Coulomb friction is the
-    dilatant one (φ + ψ kept in [0, 89.9] degrees)."""
-    a = min(max(phi + math.atan(tanpsi), 0.0), 1.5690509975429023)
-    return 1.0 - (1.0 - lam) * math.tan(a) / tanphi
+    dilatant one.  tan(φ + ψ) = (tan φ + tan ψ) / (1 - tan φ tan ψ), with φ + ψ kept in [0, 89.9] degrees."""
+    if tanpsi <= -tanphi:
+        t = 0.0
+    else:
+        den = 1.0 - tanphi * tanpsi
+        t = (tanphi + tanpsi) / den if den * TAN_MAX > tanphi + tanpsi else TAN_MAX
+    return 1.0 - (1.0 - lam) * t / tanphi
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def transport(hm, hl, m, lam, mfx, mfy, fx, fy, inva, wall, dt, do_y, j0, j1, i0, i1, hm_out, hl_out):
-    """hm and hλ after a step whose face mass fluxes (per unit face length) were ``mfx``, ``mfy``: the flux of each
-    is the mass flux times m (λ) of the upwind cell, the values ``m``, ``lam`` from before the step.  Writes
-    ``hm_out``, ``hl_out`` over the box; walls keep theirs."""
+def transport(h_new, hm, hl, m, lam, mfx, mfy, fx, fy, inva, wall, dt, do_y, j0, j1, i0, i1, hm_out, hl_out):
+    """hm and hλ after a step whose face mass fluxes (per unit face length) were ``mfx``, ``mfy`` and whose depths
+    are now ``h_new``: the flux of each is the mass flux times m (λ) of the upwind cell, the values ``m``, ``lam``
+    from before the step.  Writes ``hm_out``, ``hl_out`` over the box; walls keep theirs.
+
+    hm is conserved exactly.  λ is kept within the values it was made of (the cell's and its upwind neighbours'):
+    where a thin cell loses more than it held within the step and is refilled from upwind, the conservative
+    update extrapolates, and p_b (not a conserved quantity) should not jump to 0 or to lithostatic there."""
     ny, nx = wall.shape
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
@@ -166,31 +178,81 @@ def transport(hm, hl, m, lam, mfx, mfy, fx, fy, inva, wall, dt, do_y, j0, j1, i0
                 hm_out[j, i] = hm[j, i]
                 hl_out[j, i] = hl[j, i]
                 continue
+            lc = lam[j, i]
+            lo = lc
+            hi = lc
             fw = mfx[j, i] * fx[LEN, j, i]          # into the cell where > 0
             fe = mfx[j, i + 1] * fx[LEN, j, i + 1]  # out of the cell where > 0
-            mw = m[j, i - 1] if (fw > 0.0 and i >= 1) else m[j, i]
-            lw = lam[j, i - 1] if (fw > 0.0 and i >= 1) else lam[j, i]
-            me = m[j, i + 1] if (fe < 0.0 and i + 1 < nx) else m[j, i]
-            le = lam[j, i + 1] if (fe < 0.0 and i + 1 < nx) else lam[j, i]
+            mw = m[j, i]
+            lw = lc
+            if fw > 0.0 and i >= 1:
+                mw = m[j, i - 1]
+                lw = lam[j, i - 1]
+            me = m[j, i]
+            le = lc
+            if fe < 0.0 and i + 1 < nx:
+                me = m[j, i + 1]
+                le = lam[j, i + 1]
+            lo = min(lo, min(lw, le))
+            hi = max(hi, max(lw, le))
             dm = fe * me - fw * mw
             dl = fe * le - fw * lw
             if do_y:
                 fs = mfy[j, i] * fy[LEN, j, i]
                 fn = mfy[j + 1, i] * fy[LEN, j + 1, i]
-                ms = m[j - 1, i] if (fs > 0.0 and j >= 1) else m[j, i]
-                ls = lam[j - 1, i] if (fs > 0.0 and j >= 1) else lam[j, i]
-                mn = m[j + 1, i] if (fn < 0.0 and j + 1 < ny) else m[j, i]
-                ln = lam[j + 1, i] if (fn < 0.0 and j + 1 < ny) else lam[j, i]
+                ms = m[j, i]
+                ls = lc
+                if fs > 0.0 and j >= 1:
+                    ms = m[j - 1, i]
+                    ls = lam[j - 1, i]
+                mn = m[j, i]
+                ln = lc
+                if fn < 0.0 and j + 1 < ny:
+                    mn = m[j + 1, i]
+                    ln = lam[j + 1, i]
+                lo = min(lo, min(ls, ln))
+                hi = max(hi, max(ls, ln))
                 dm += fn * mn - fs * ms
                 dl += fn * ln - fs * ls
             c = dt * inva[j, i]
             hm_out[j, i] = hm[j, i] - c * dm
-            hl_out[j, i] = hl[j, i] - c * dl
+            v = hl[j, i] - c * dl
+            h = h_new[j, i]
+            if h > 0.0:
+                v = min(max(v, lo * h), hi * h)
+            hl_out[j, i] = v
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _integrate(p0, x, m, rho, gz, h, speed, dt, c1, m_crit, k, mu, rho_s, delta, shear0, a, sigma_0, rho_f):
+    """The exact step of dp/dt = -r (p - p_h) - F from p0, with r and F evaluated at pore pressure x:
+    ``(p at the end, p averaged over the step, m_eq, r dt)``, both pressures kept in [0, ρ g_z h].
+
+    r = 2 k ζ / (h μ), ζ = 3 / (2 α h) + g_z ρ_f (ρ - ρ_f) / (4 ρ), F = 3 |v| tan ψ / (α h), 1/α = m (σ_e + σ_0)/a;
+    p(t) = p0 - (r (p0 - p_h) + F) (1 - exp(-r t)) / r."""
+    litho = rho * gz * h
+    p_h = rho_f * gz * h
+    sig_e = max(0.0, litho - x)
+    m_eq = m_equilibrium(speed, h, sig_e, m_crit, mu, rho_s, delta)
+    tp = tan_psi(m, m_eq, speed, h, c1, shear0)
+    inv_alpha = m * (sig_e + sigma_0) / a
+    zeta = 1.5 * inv_alpha / h + gz * rho_f * (rho - rho_f) / (4.0 * rho)
+    r = 2.0 * k * zeta / (h * mu)
+    forcing = 3.0 * speed * tp * inv_alpha / h
+    rdt = r * dt
+    if rdt > 1e-6:
+        phi1 = -math.expm1(-rdt) / r
+        g = (dt - phi1) / rdt
+    else:
+        phi1 = dt * (1.0 - 0.5 * rdt)
+        g = dt * (0.5 - rdt / 6.0)
+    excess = r * (p0 - p_h) + forcing
+    return (min(max(p0 - excess * phi1, 0.0), litho), min(max(p0 - excess * g, 0.0), litho), m_eq, rdt)
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def source(q, hm, hl, m, lam, lam_k, aux, wall, h_dry, dt, m0, c1, m_crit, k_r, m_perm, perm_scale, a, sigma_0,
-           delta, rho_s, shear0, rho_f, mu, phi, tanphi, j0, j1, i0, i1, dvol):
+           delta, rho_s, shear0, rho_f, mu, tanphi, j0, j1, i0, i1, dvol):
     """The dilatancy source step over dt in every wet cell of the box (see the module docstring), then m, λ and
     the kernels' λ_k of the new state.  ``dvol[j]`` gets the volume that dilation added to row j (m^3)."""
     for jj in prange(j1 - j0):
@@ -216,26 +278,40 @@ def source(q, hm, hl, m, lam, lam_k, aux, wall, h_dry, dt, m0, c1, m_crit, k_r, 
             speed = math.sqrt(q[HU, j, i] ** 2 + q[HV, j, i] ** 2) / h
             p = lm * rho * gz * h
             p_h = rho_f * gz * h
-            sig_e = max(0.0, rho * gz * h - p)
-            m_eq = m_equilibrium(speed, h, sig_e, m_crit, mu, rho_s, delta)
-            tp = tan_psi(mm, m_eq, speed, h, c1, shear0)
-            inv_alpha = mm * (sig_e + sigma_0) / a
+            litho = rho * gz * h
             k = k_r * math.exp(-(mm - m_perm) / perm_scale)
-            zeta = 1.5 * inv_alpha / h + gz * rho_f * (rho - rho_f) / (4.0 * rho)
-            r = 2.0 * k * zeta / (h * mu)
-            forcing = 3.0 * speed * tp * inv_alpha / h
-            # dp/dt = -r (p - p_h) - forcing, exactly over the step: p(t) = p - (r (p - p_h) + forcing) phi(t),
-            # phi(t) = (1 - exp(-r t)) / r; its mean over the step sets the mean dilation rate
-            rdt = r * dt
-            if rdt > 1e-6:
-                phi1 = -math.expm1(-rdt) / r
-                g = (dt - phi1) / rdt
-            else:
-                phi1 = dt * (1.0 - 0.5 * rdt)
-                g = dt * (0.5 - rdt / 6.0)
-            excess = r * (p - p_h) + forcing
-            p_mean = p - excess * g
-            p = min(max(p - excess * phi1, 0.0), rho * gz * h)
+            p1, pm1, meq1, rdt = _integrate(p, p, mm, rho, gz, h, speed, dt, c1, m_crit, k, mu, rho_s, delta, shear0,
+                                            a, sigma_0, rho_f)
+            p_new, p_mean, m_eq = p1, pm1, meq1
+            if rdt > 1.0 or abs(p1 - p) > 1e-3 * litho:
+                # stiff: the coefficients (through sigma_e in N and alpha) depend on p itself, and a step with them
+                # frozen can overshoot the pressure at which they balance and flip between 0 and lithostatic from
+                # one step to the next (a fast layer near the critical state: the dilatancy forcing alone moves p by
+                # more than rho g_z h in a step).  Where it does, solve p = G(p) (the exact step with the
+                # coefficients at its end) on [p, p1] by the Illinois method.
+                p2 = _integrate(p, p1, mm, rho, gz, h, speed, dt, c1, m_crit, k, mu, rho_s, delta, shear0, a, sigma_0,
+                                rho_f)[0]
+                fa = p - p1
+                fb = p1 - p2
+                if fa * fb < 0.0:
+                    xa = p
+                    xb = p1
+                    for _ in range(30):
+                        xc = xb - fb * (xb - xa) / (fb - fa)
+                        pc, pmc, meqc, _ = _integrate(p, xc, mm, rho, gz, h, speed, dt, c1, m_crit, k, mu, rho_s,
+                                                       delta, shear0, a, sigma_0, rho_f)
+                        fc = xc - pc
+                        p_new, p_mean, m_eq = pc, pmc, meqc
+                        if abs(fc) <= 1e-9 * litho:
+                            break
+                        if fc * fb < 0.0:
+                            xa = xb
+                            fa = fb
+                        else:
+                            fa *= 0.5
+                        xb = xc
+                        fb = fc
+            p = p_new
             d = -2.0 * k / (h * mu) * (p_mean - p_h)
             # dm/dt = -m D / h; m moves towards m_eq and, where the step is longer than that relaxation, stops at
             # it rather than overshooting (thin fast films, where 2|v|/h dt >> 1)
@@ -264,7 +340,7 @@ def source(q, hm, hl, m, lam, lam_k, aux, wall, h_dry, dt, m0, c1, m_crit, k_r, 
             lam[j, i] = lm
             sig_e = max(0.0, rho * gz * h_new * (1.0 - lm))
             m_eq = m_equilibrium(speed, h_new, sig_e, m_crit, mu, rho_s, delta)
-            lam_k[j, i] = kernel_lambda(lm, tan_psi(mm, m_eq, speed, h_new, c1, shear0), phi, tanphi)
+            lam_k[j, i] = kernel_lambda(lm, tan_psi(mm, m_eq, speed, h_new, c1, shear0), tanphi)
         dvol[j] = added
 
 
@@ -283,8 +359,7 @@ class DilatantPorePressure:
         self.model = model
         self.rho_f = material.rho_f
         self.mu = material.viscosity
-        self.phi = math.radians(material.phi_bed)
-        self.tanphi = math.tan(self.phi)
+        self.tanphi = math.tan(math.radians(material.phi_bed))
         self.lam_h = material.rho_f / model.density(model.m0, material.rho_f)
         ny, nx = shape
         self.m = np.full(shape, model.m0)
@@ -315,13 +390,13 @@ class DilatantPorePressure:
         j0, j1, i0, i1 = box
         dt = t_new - t
         q = state.q
-        transport(self.hm, self.hl, self.m, self.lam, stepper.mfx, stepper.mfy, setup.fx, setup.fy,
+        transport(q[H], self.hm, self.hl, self.m, self.lam, stepper.mfx, stepper.mfy, setup.fx, setup.fy,
                   setup.aux[INVA], setup.wall, dt, setup.do_y, j0, j1, i0, i1, self._hm, self._hl)
         self.hm[j0:j1, i0:i1] = self._hm[j0:j1, i0:i1]
         self.hl[j0:j1, i0:i1] = self._hl[j0:j1, i0:i1]
         source(q, self.hm, self.hl, self.m, self.lam, state.lam, setup.aux, setup.wall, setup.h_dry, dt, d.m0, d.c1,
                d.m_crit, d.permeability, d.m_perm, d.perm_scale, d.compressibility, d.sigma_0, d.grain_length,
-               d.rho_s, d.shear_scale, self.rho_f, self.mu, self.phi, self.tanphi, j0, j1, i0, i1, self.dvol)
+               d.rho_s, d.shear_scale, self.rho_f, self.mu, self.tanphi, j0, j1, i0, i1, self.dvol)
         self.volume_change += float(self.dvol[j0:j1].sum())
         record_rest(q, self.lam, self.was_moving, self.lam_at_rest, setup.h_dry, j0, j1, i0, i1)
 

@@ -6,7 +6,11 @@ Scene: a fully wet square grid on a 35 deg plane (steeper than phi_bed = 29 deg,
 face is held), dry DFE (lambda = 0), depth 5 cm with 20 % random relief, walls on all edges.  For each size it
 times ``--steps`` steps (at least 20 on grids above 256^2; median of ``--repeat`` runs, JIT compile excluded by a
 warm-up run) of first order (solver.row_sweep) and second order (solver.muscl) with one thread and with all
-threads, and the NumPy twin of the first-order step (solver.reference) in the same process.  The rates are whole
+threads, and the NumPy twin of the first-order step (solver.reference) in the same process.  A second table
+gives, on a wet debris grid (one thread, first order), the cost of each pore-pressure model: the run's rate with λ
+constant, with the paper's closure (snout flags and relaxation, no ramp) and with the dilatancy model
+(solver.dilatancy: transport of hm and hλ by the step's mass fluxes and the source step), and the model's own
+kernels timed alone, in ns per cell update.  The rates are whole
 runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone for the CFL
 bound and the copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 % between
 runs.
@@ -22,8 +26,18 @@ import time
 import numba
 import numpy as np
 
-from solver import Material, Scene, Terrain, reference, simulate
+from solver import Dilatancy, Material, PorePressure, Scene, Terrain, reference, simulate
 from solver.plan import initial_state, make_setup
+from solver.processes import pore_pressure_process
+from solver.steppers import make_stepper
+
+# the debris of Table 1 with the paper's closure (no ramp: the snout flags and the relaxation run from the start),
+# and D-Claw's debris with the dilatancy model; both move on the 35 deg plane
+DEBRIS = Material(phi_bed=28.0, phi_int=42.0, lambda0=0.9, rho=2000.0, rho_f=1200.0, viscosity=0.1, fluid_fraction=0.4)
+CLOSURE = PorePressure(ramp_time=0.0, drained_snouts=True)
+DILATANCY = Dilatancy()
+DILATANT = DILATANCY.kernel_material(Material(phi_bed=40.7, phi_int=40.7, rho=2076.0, rho_f=1100.0, viscosity=0.01,
+                                              fluid_fraction=0.39))
 
 
 def wet_scene(n: int, seed: int = 0) -> tuple[Scene, Material]:
@@ -41,6 +55,41 @@ def numba_rate(n, order, threads, steps, repeat) -> float:
         r = simulate(scene, mat, t_end=1e9, order=order, stop_at_rest=False, max_steps=steps, track_maxima=False)
         rates.append(r.cell_updates / r.wall_time)
     return float(np.median(rates))
+
+
+def model_rate(n, material, model, steps, repeat) -> float:
+    """Whole-run rate, one thread, first order, of ``material`` with the pore-pressure ``model`` (None: λ constant)."""
+    numba.set_num_threads(1)
+    scene = Scene(wet_scene(n)[0].terrain, wet_scene(n)[0].depth)
+    rates = []
+    for _ in range(repeat):
+        r = simulate(scene, material, t_end=1e9, stop_at_rest=False, max_steps=steps, track_maxima=False,
+                     pore_pressure=model)
+        rates.append(r.cell_updates / r.wall_time)
+    return float(np.median(rates))
+
+
+def process_ns(n, material, model, calls, repeat) -> float:
+    """ns per cell of the model's own kernels between two steps (one thread), timed alone over the whole grid."""
+    numba.set_num_threads(1)
+    scene = wet_scene(n)[0]
+    if isinstance(model, Dilatancy):
+        material = model.kernel_material(material)
+    pore = pore_pressure_process(model, material, scene.terrain.shape)
+    setup = make_setup(scene, material, 1, tracer=pore.tracer)
+    state = initial_state(scene, material, setup)
+    pore.start(state)
+    stepper = make_stepper(setup, state, keep_mass_flux=pore.keep_mass_flux)
+    box = (0, n, 0, n)
+    dt, _ = stepper.step(box, 1e9)
+    pore.after_step(state, setup, 0.0, dt, box, stepper)        # compile or load outside the timing
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for k in range(calls):
+            pore.after_step(state, setup, dt * (k + 1), dt * (k + 2), box, stepper)
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times)) / (calls * n * n) * 1e9
 
 
 def numpy_rate(n, steps, repeat) -> float:
@@ -83,6 +132,17 @@ def main(argv=None):
         rn = numpy_rate(n, max(3, steps // 4), a.repeat) if n <= a.numpy_max else float("nan")
         print(f"{n:>5}² {r11 / 1e6:8.1f} {r1a / 1e6:8.1f} {r21 / 1e6:8.1f} {r2a / 1e6:8.1f} {rn / 1e6:9.2f} "
               f"{r11 / rn:9.1f}")
+    print("\npore-pressure models, one thread, first order: million cell updates per second of the whole run, and "
+          "the model's own kernels alone (ns per cell update)")
+    print(f"{'grid':>6} {'λ const':>8} {'closure':>8} {'λ const*':>9} {'dilatancy':>10} {'closure ns':>11} "
+          f"{'dilatancy ns':>13}")
+    for n in [s for s in a.sizes if s <= 512]:
+        steps = max(20, a.steps * 256 * 256 // (n * n)) if n > 256 else a.steps
+        rates = [model_rate(n, m, pp, steps, a.repeat) / 1e6 for m, pp in
+                 ((DEBRIS, None), (DEBRIS, CLOSURE), (DILATANT, None), (DILATANT, DILATANCY))]
+        ns = [process_ns(n, m, pp, 10, a.repeat) for m, pp in ((DEBRIS, CLOSURE), (DILATANT, DILATANCY))]
+        print(f"{n:>5}² {rates[0]:8.1f} {rates[1]:8.1f} {rates[2]:9.1f} {rates[3]:10.1f} {ns[0]:11.1f} {ns[1]:13.1f}")
+    print("  * D-Claw's debris with λ constant: the dilatancy model's kernel material (κ = 1), transverse shear on")
     numba.set_num_threads(allt)
 
 

@@ -49,26 +49,32 @@ def test_no_dilatancy_and_no_drainage_is_the_constant_lambda_model():
     np.testing.assert_allclose(r.solid_fraction[wet], model.m0, rtol=1e-12)
 
 
-def _one_cell_source(h, lam0, dt, model, mat, speed=0.0):
+def _one_cell_source(h, lam0, dt, model, mat, speed=0.0, steps=1, m0=None):
+    """``steps`` source steps of one cell (its speed held): (p_b, h, m, added volume) after the last, and λ after
+    each."""
     q = np.zeros((4, 1, 1))
     q[H] = h
     q[HU] = speed * h
     aux = np.zeros((NAUX, 1, 1))
     aux[GZ] = 9.81
     aux[INVA] = 1.0
-    hm = np.full((1, 1), model.m0 * h)
+    m0 = model.m0 if m0 is None else m0
+    hm = np.full((1, 1), m0 * h)
     hl = np.full((1, 1), lam0 * h)
-    m = np.full((1, 1), model.m0)
+    m = np.full((1, 1), m0)
     lam = np.full((1, 1), lam0)
     lam_k = lam.copy()
     dvol = np.zeros(1)
     phi = math.radians(mat.phi_bed)
-    source(q, hm, hl, m, lam, lam_k, aux, np.zeros((1, 1), np.uint8), 1e-9, dt, model.m0, model.c1, model.m_crit,
-           model.permeability, model.m_perm, model.perm_scale, model.compressibility, model.sigma_0,
-           model.grain_length, model.rho_s, model.shear_scale, mat.rho_f, mat.viscosity, phi, math.tan(phi), 0, 1,
-           0, 1, dvol)
+    history = []
+    for _ in range(steps):
+        source(q, hm, hl, m, lam, lam_k, aux, np.zeros((1, 1), np.uint8), 1e-9, dt, model.m0, model.c1,
+               model.m_crit, model.permeability, model.m_perm, model.perm_scale, model.compressibility,
+               model.sigma_0, model.grain_length, model.rho_s, model.shear_scale, mat.rho_f, mat.viscosity,
+               math.tan(phi), 0, 1, 0, 1, dvol)
+        history.append(lam[0, 0])
     rho = model.rho_s * m[0, 0] + mat.rho_f * (1.0 - m[0, 0])
-    return lam[0, 0] * rho * 9.81 * q[H, 0, 0], q[H, 0, 0], m[0, 0], dvol[0]
+    return lam[0, 0] * rho * 9.81 * q[H, 0, 0], q[H, 0, 0], m[0, 0], dvol[0], np.array(history)
 
 
 @pytest.mark.parametrize("rdt", [1e-3, 0.5, 20.0])
@@ -83,7 +89,7 @@ def test_excess_pore_pressure_at_rest_relaxes_exactly_towards_hydrostatic(rdt):
     zeta = 1.5 * inv_alpha / h + g * 1100.0 * (rho - 1100.0) / (4.0 * rho)
     k = model.permeability * math.exp(-(0.61 - model.m_perm) / model.perm_scale)
     r = 2.0 * k * zeta / (h * mat.viscosity)
-    p, h_new, m_new, added = _one_cell_source(h, lam0, rdt / r, model, mat)
+    p, h_new, m_new, added, _ = _one_cell_source(h, lam0, rdt / r, model, mat)
     np.testing.assert_allclose(p, p_h + (p0 - p_h) * math.exp(-rdt), rtol=1e-12)
     # draining excess pressure consolidates: denser, thinner, the same mass
     assert m_new > 0.61 and h_new < h and added < 0.0
@@ -91,10 +97,20 @@ def test_excess_pore_pressure_at_rest_relaxes_exactly_towards_hydrostatic(rdt):
 
 
 def test_without_permeability_pore_pressure_at_rest_stays():
-    p, h_new, m_new, added = _one_cell_source(0.2, 0.9, 10.0, Dilatancy(permeability=0.0), material())
+    p, h_new, m_new, added, _ = _one_cell_source(0.2, 0.9, 10.0, Dilatancy(permeability=0.0), material())
     rho = 2700.0 * 0.61 + 1100.0 * 0.39
     np.testing.assert_allclose(p, 0.9 * rho * 9.81 * 0.2, rtol=1e-14)
     assert h_new == 0.2 and m_new == 0.61 and added == 0.0
+
+
+def test_a_fast_layer_near_the_critical_state_settles_without_flipping():
+    # 4 cm at 4.8 m/s, m = 0.604: m_eq is 0.612 when the grains carry the whole weight and 0.591 when they carry
+    # none, so p_b has a balance in between; the dilatancy forcing alone moves p_b by more than rho g h in one
+    # 12 ms step, and a step with its coefficients frozen flips p_b between 0 and lithostatic every step
+    _, _, _, _, lam = _one_cell_source(0.043, 0.0, 0.0118, Dilatancy(), material(), speed=4.8, steps=40, m0=0.604)
+    steps = np.diff(lam)
+    assert np.sum(steps[1:] * steps[:-1] < 0.0) <= 2          # it approaches its balance (which m moves)
+    assert np.max(np.abs(steps[3:])) < 0.05 and 0.05 < lam[-1] < 0.95
 
 
 def test_a_resting_layer_drains_to_hydrostatic_and_no_further():

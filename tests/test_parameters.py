@@ -10,10 +10,10 @@ import pytest
 from ensemble.schema import PARAMETERS, markdown_table
 from ensemble.study import Study, load_study
 from ensemble.task import parameter_attrs
-from solver import Material, PorePressure
+from solver import Dilatancy, Material, PorePressure
 
 ROOT = Path(__file__).resolve().parents[1]
-SOLVER_CLASSES = {"material": Material, "pore_pressure": PorePressure}
+SOLVER_CLASSES = {"material": Material, "pore_pressure": PorePressure, "dilatancy": Dilatancy}
 
 
 def _study(parameters, experiment="usgs_flume_unconfined", **extra):
@@ -134,6 +134,32 @@ def test_a_pore_pressure_parameter_needs_a_pore_pressure_model(tmp_path):
     s = load_study(wet)
     pp = s.member_pore_pressure({"d_snout": 0.05})
     assert (pp.d_snout, pp.ramp_time, pp.d_body) == (0.05, 0.5, PorePressure().d_body)
+
+
+def test_the_dilatancy_model_is_chosen_by_its_scene_or_its_section(tmp_path):
+    s = load_study(ROOT / "studies" / "usgs_flume_dilatancy.toml")
+    values = dict(s.nominal_values(), permeability=3e-10, phi_bed=42.5)
+    pp, mat = s.member_pore_pressure(values), s.member_material(values)
+    assert isinstance(pp, Dilatancy) and pp.permeability == 3e-10 and pp.m0 == Dilatancy().m0
+    assert mat.phi_bed == mat.phi_int == 42.5 and mat.earth_pressure == "isotropic"   # no internal friction
+    section = _write(tmp_path, '[scene]\nexperiment = "usgs_flume_unconfined"\n[dilatancy]\nm0 = 0.58\n'
+                               '[material]\nviscosity = 0.01\n')
+    pp = load_study(section).member_pore_pressure({})
+    assert isinstance(pp, Dilatancy) and pp.m0 == 0.58
+    both = _write(tmp_path, '[scene]\nexperiment = "usgs_flume_unconfined"\n[dilatancy]\nm0 = 0.58\n'
+                            '[pore_pressure]\nd_body = 1e-3\n')
+    with pytest.raises(ValueError, match=r"\[pore_pressure\] sets the paper's closure.*dilatancy model"):
+        load_study(both)
+    wrong = _write(tmp_path, '[scene]\nexperiment = "usgs_flume_unconfined"\n[parameters]\n'
+                             'permeability = { dist = "loguniform", low = 1e-12, high = 1e-8 }\n')
+    with pytest.raises(ValueError, match=r"\['permeability'\] belong to the dilatancy model.*paper's closure"):
+        load_study(wrong)
+    closure = _write(tmp_path, '[scene]\nexperiment = "usgs_flume_dilatancy"\n[parameters]\n'
+                               'd_snout = { dist = "loguniform", low = 1e-3, high = 1e-1 }\n')
+    with pytest.raises(ValueError, match=r"\['d_snout'\] belong to the paper's pore-pressure closure"):
+        load_study(closure)
+    with pytest.raises(ValueError, match=r"unknown dilatancy field\(s\) \['k'\]"):
+        load_study(_write(tmp_path, '[scene]\nexperiment = "usgs_flume_dilatancy"\n[dilatancy]\nk = 1e-9\n'))
 
 
 def test_unknown_material_and_pore_pressure_keys_are_named(tmp_path):
