@@ -228,8 +228,8 @@ def _integrate(p0, x, m, rho, gz, h, speed, dt, c1, m_crit, k, mu, rho_s, delta,
     """The exact step of dp/dt = -r (p - p_h) - F from p0, with r and F evaluated at pore pressure x:
     ``(p at the end, p averaged over the step, m_eq, r dt)``, both pressures kept in [0, ρ g_z h].
 
-    r = 2 k ζ / (h μ), ζ = 3 / (2 α h) + g_z ρ_f (ρ - ρ_f) / (4 ρ), F = 3 |v| tan ψ / (α h), 1/α = m (σ_e + σ_0)/a;
-    p(t) = p0 - (r (p0 - p_h) + F) (1 - exp(-r t)) / r."""
+    r = 2 k ζ / (h μ), ζ = 3 / (2 α h) + g_z ρ_f (ρ - ρ_f) / (4 ρ), F = 3 |v| tan ψ / (α h),
+    1/α = m (σ_e + σ_0) / a; p(t) = p0 - (r (p0 - p_h) + F) (1 - exp(-r t)) / r."""
     litho = rho * gz * h
     p_h = rho_f * gz * h
     sig_e = max(0.0, litho - x)
@@ -288,7 +288,7 @@ def source(q, hm, hl, m, lam, lam_k, aux, wall, h_dry, dt, m0, c1, m_crit, k_r, 
                 # frozen can overshoot the pressure at which they balance and flip between 0 and lithostatic from
                 # one step to the next (a fast layer near the critical state: the dilatancy forcing alone moves p by
                 # more than rho g_z h in a step).  Where it does, solve p = G(p) (the exact step with the
-                # coefficients at its end) on [p, p1] by the Illinois method.
+                # coefficients at its end) on [p, p1] by the Illinois method (to 1e-6 of rho g_z h, 8 tries at most).
                 p2 = _integrate(p, p1, mm, rho, gz, h, speed, dt, c1, m_crit, k, mu, rho_s, delta, shear0, a, sigma_0,
                                 rho_f)[0]
                 fa = p - p1
@@ -296,13 +296,13 @@ def source(q, hm, hl, m, lam, lam_k, aux, wall, h_dry, dt, m0, c1, m_crit, k_r, 
                 if fa * fb < 0.0:
                     xa = p
                     xb = p1
-                    for _ in range(30):
+                    for _ in range(8):
                         xc = xb - fb * (xb - xa) / (fb - fa)
                         pc, pmc, meqc, _ = _integrate(p, xc, mm, rho, gz, h, speed, dt, c1, m_crit, k, mu, rho_s,
                                                        delta, shear0, a, sigma_0, rho_f)
                         fc = xc - pc
                         p_new, p_mean, m_eq = pc, pmc, meqc
-                        if abs(fc) <= 1e-9 * litho:
+                        if abs(fc) <= 1e-6 * litho:
                             break
                         if fc * fb < 0.0:
                             xa = xb
