@@ -183,9 +183,10 @@ def summary(ds: xr.Dataset) -> str:
 
 
 def _more_sobol(ds: xr.Dataset) -> list[str]:
-    """One line of first-order / total Sobol indices for the deepest deposit and the arrival at each gauge (where
-    every member has a finite value)."""
-    cases = [("max_thickness", ds)]
+    """One line of first-order / total Sobol indices for the deepest deposit, the volume that left the grid and the
+    arrival at each gauge (where every member has a finite value: a member whose mass all left has no runout, one
+    that never reached a gauge no arrival)."""
+    cases = [("max_thickness", ds), ("volume_outflow", ds)]
     if "gauge_arrival" in ds:
         cases += [(f"gauge_arrival at x = {x:g} m", ds.isel(gauge=k)) for k, x in enumerate(ds["gauge_x"].values)]
     lines = []

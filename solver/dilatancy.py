@@ -349,6 +349,7 @@ class DilatantPorePressure:
     and hands the kernels λ_k (:func:`kernel_lambda`).  :attr:`lam` and :attr:`m` hold the true λ = p_b / (ρ g_z h)
     and the solid fraction; :attr:`volume_change` the volume dilation has added (m^3, negative: contraction)."""
 
+    name = "dilatancy"
     tracer = False              # the stepper does not carry hλ: this process moves hm and hλ itself
     keep_mass_flux = True
     rest_after = 0.0

@@ -5,8 +5,9 @@
 and :class:`ConstantPorePressure` (a no-op: λ stays ``lambda0`` and no pore-pressure kernel runs) for a dry
 material or without a model.
 
-A process says whether the stepper carries hλ (``tracer``) and whether it needs the step's face mass fluxes
-(``keep_mass_flux``); :meth:`after_step` gets the stepper.
+A process names its model (``name``: None, ``"closure"`` or ``"dilatancy"``), says whether the stepper carries hλ
+(``tracer``) and whether it needs the step's face mass fluxes (``keep_mass_flux``), and keeps the volume its
+sources added (``volume_change``); :meth:`after_step` gets the stepper.
 """
 
 from __future__ import annotations
@@ -23,8 +24,10 @@ from .state import H, HL
 class ConstantPorePressure:
     """λ = λ0 everywhere, all the time: nothing to do."""
 
+    name = None
     tracer = False
     keep_mass_flux = False
+    volume_change = 0.0
     rest_after = 0.0        # the fixed-point rest rule may fire from the start
     lam_at_rest = None
     snout_share = float("nan")
@@ -50,8 +53,10 @@ class EvolvingPorePressure:
     rule is only applied after the ramp (:attr:`rest_after`): a rising λ can remobilise a pile.
     """
 
+    name = "closure"
     tracer = True
     keep_mass_flux = False
+    volume_change = 0.0
 
     def __init__(self, model: PorePressure, material: Material, shape):
         self.model = model

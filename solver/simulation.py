@@ -17,9 +17,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .box import active_box, box_after_step
+from .dilatancy import Dilatancy
 from .material import Material
 from .plan import initial_state, make_setup
-from .dilatancy import Dilatancy
 from .pore_pressure import PorePressure
 from .processes import pore_pressure_process
 from .recorders import Gauges, Maxima, Snapshots
@@ -256,7 +256,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         arrival_time=maxima.arrival_time if maxima else None, mass_initial=mass0,
         mass_final=float(np.sum(h * area)), mass_outflow=outflow, wall_time=wall,
         positivity_retries=stepper.positivity_retries, cfl_retries=stepper.cfl_retries, mass_clipped=clipped,
-        volume_dilated=float(getattr(pore, "volume_change", 0.0)),
+        volume_dilated=float(pore.volume_change),
         solid_fraction=pore.m.copy() if dilatant else None,
         snapshot_times=np.asarray(snapshots.times),
         snapshots=np.asarray(snapshots.depths) if snapshots.depths else None,
@@ -273,6 +273,5 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
                       deposit_threshold=float(deposit_threshold), deposit_ke_fraction=float(deposit_ke_fraction),
                       deposit_window=float(deposit_window), grain_diameter=material.grain_diameter,
                       curvature=setup.curvature, transverse=setup.transverse, y_sweep=setup.do_y,
-                      pore_pressure=pore.tracer or dilatant, pore_model=type(pore_pressure).__name__
-                      if pore_pressure is not None else None),
+                      pore_pressure=pore.name is not None, pore_model=pore.name),
     )

@@ -162,6 +162,12 @@ def test_the_dilatancy_model_is_chosen_by_its_scene_or_its_section(tmp_path):
         load_study(_write(tmp_path, '[scene]\nexperiment = "usgs_flume_dilatancy"\n[dilatancy]\nk = 1e-9\n'))
 
 
+@pytest.mark.parametrize("path", sorted((ROOT / "studies").glob("*.toml")), ids=lambda p: p.name)
+def test_every_shipped_study_file_loads(path):
+    study = load_study(path)
+    assert study.name == path.stem and study.description
+
+
 def test_unknown_material_and_pore_pressure_keys_are_named(tmp_path):
     with pytest.raises(ValueError, match=r"material: unknown material field\(s\) \['friction'\]"):
         load_study(_write(tmp_path, '[scene]\nexperiment = "sand_flume_wide"\n[material]\nfriction = 3.0\n'))
