@@ -30,9 +30,10 @@ from numba import njit, prange
 from .faces import face_flux
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
-                      no_penetration, pore_fluid_drag, stopping_impulse, transverse_shear, wave_coefficient)
+                      no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
+                      wave_coefficient)
 from .state import (CXX, CYY, DIST, FC, FH, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, MODE_ACTIVE,
-                    MODE_PASSIVE, MODE_SWITCHING, NFLUX, PBAND, PSTRESS, PU, PV, ST_CHANGED, ST_CLIPPED, ST_HMIN,
+                    MODE_PASSIVE, MODE_SWITCHING, NFLUX, PBAND, PSIG, PSTRESS, PU, PV, ST_CHANGED, ST_CLIPPED, ST_HMIN,
                     ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL)
 
 _JIT = dict(cache=True, error_model="numpy")
@@ -67,6 +68,7 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
             P[j, PV, i] = v
             P[j, PSTRESS, i] = effective_normal_stress(lam[j, i], aux[GZ, j, i], h)
             P[j, PBAND, i] = dead_band(u, v, aux[GZ, j, i], h)
+            P[j, PSIG, i] = signal_speed(u, v, aux[GZ, j, i], h if wet else 0.0, max(1.0, k_pass))
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         for ii in range(i1 - i0):
@@ -208,11 +210,13 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
 
 @njit(parallel=True, **_JIT)
 def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, h_dry, h_tol,
-           h_film, sources, do_y, curvature, transverse, tracer, j0, j1, i0, i1, stats):
+           h_film, sources, do_y, curvature, transverse, tracer, c_fac, j0, j1, i0, i1, stats):
     r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
 
     ``a = 0, qs = q0`` without sources is Heun's first stage; ``a = 1/2, qs = q0 + dt L(q0)`` with sources
-    closes the step.  The sources are those of :mod:`solver.sources`; transverse shear takes the gradients of the
+    closes the step.  Each stage ends with the speed limit of :func:`solver.sources.speed_limit`: the dry-front
+    speeds |v| + 2c of the stage state's cell and neighbours (``P[PSIG]``, ``c_fac = max(1, k_pass)``) and, in
+    the closing stage, the cell's own at the start of the step, plus ``|g_bed| dt``.  The sources are those of :mod:`solver.sources`; transverse shear takes the gradients of the
     stage state ``qs`` (packed in ``P`` by :func:`cell_coefficients`).
 
     Writes per-row statistics into ``stats`` (the ``ST_*`` columns of :mod:`solver.state`).  Depths within
@@ -312,6 +316,23 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
                     load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], mx / h, my / h)
                 res = basal_coulomb(lm, load, h, tanphi)
                 mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, h) if visc > 0.0 else 0.0)
+            if h > h_dry:
+                sig = P[j, PSIG, i]
+                if i + 1 < nx:
+                    sig = max(sig, P[j, PSIG, i + 1])
+                if i >= 1:
+                    sig = max(sig, P[j, PSIG, i - 1])
+                if do_y:
+                    if j + 1 < ny:
+                        sig = max(sig, P[j + 1, PSIG, i])
+                    if j >= 1:
+                        sig = max(sig, P[j - 1, PSIG, i])
+                if a > 0.0:
+                    h0 = q0[H, j, i]
+                    w0 = h0 > h_dry
+                    sig = max(sig, signal_speed(q0[HU, j, i] / h0 if w0 else 0.0, q0[HV, j, i] / h0 if w0 else 0.0,
+                                                aux[GZ, j, i], h0 if w0 else 0.0, c_fac))
+                mx, my = speed_limit(mx, my, h, sig + dt * math.sqrt(aux[GX, j, i] ** 2 + aux[GY, j, i] ** 2))
             qn[H, j, i] = h
             qn[HU, j, i] = mx
             qn[HV, j, i] = my

@@ -291,6 +291,30 @@ def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int
     return mx, my
 
 
+def _signal(q, aux, h_dry, c_fac):
+    """|v| + 2 sqrt(c_fac g_z h) of every cell (0 where dry): solver.sources.signal_speed."""
+    u, v = _velocities(q, h_dry)
+    hw = np.where(q[H] > h_dry, q[H], 0.0)
+    return np.sqrt(u * u + v * v) + 2.0 * np.sqrt(c_fac * aux[GZ] * hw)
+
+
+def _speed_limit(h, mx, my, sig, aux, dt, do_y, h_dry, own=None):
+    """solver.sources.speed_limit: |m| / h held to the largest ``sig`` of the cell and its four neighbours (and
+    ``own``, the cell's alone), plus |g_bed| dt."""
+    ok = np.ones(sig.shape, bool)
+    b = np.maximum(sig, np.maximum(_neighbour(sig, ok, sig, 1, 1), _neighbour(sig, ok, sig, 1, -1)))
+    if do_y:
+        b = np.maximum(b, np.maximum(_neighbour(sig, ok, sig, 0, 1), _neighbour(sig, ok, sig, 0, -1)))
+    if own is not None:
+        b = np.maximum(b, own)
+    lim = (b + dt * np.hypot(aux[GX], aux[GY])) * h
+    m = np.hypot(mx, my)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = np.where(m > lim, lim / np.where(m > 0.0, m, 1.0), 1.0)
+    wet = h > h_dry
+    return np.where(wet, mx * r, mx), np.where(wet, my * r, my)
+
+
 def _clip(h, hl, h_tol):
     clip = (h < 0.0) & (h > -h_tol)
     return np.where(clip, 0.0, h), np.where(clip, 0.0, hl)
@@ -332,6 +356,7 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
     mx, my = _sources(h, q[HU] - c * dmx, q[HV] - c * dmy, dt, q, kap, lam, aux, fx, fy, wall, tanphi,
                       sin_phi_int, visc, h_dry, curvature, transverse, do_y, F, G)
+    mx, my = _speed_limit(h, mx, my, _signal(q, aux, h_dry, max(1.0, material_k[1])), aux, dt, do_y, h_dry)
     qn = _updated(q, wall, h, mx, my, hl, tracer)
     return (qn, dt, rate, kap) if details else (qn, dt)
 
@@ -362,12 +387,17 @@ def step_muscl(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int,
     dh, dmx, dmy, dl = _balance(F, G, kg1, q[H], fx, fy, do_y)
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
     wet = h > h_dry
-    qs = _updated(q, wall, h, np.where(wet, q[HU] - c * dmx, 0.0), np.where(wet, q[HV] - c * dmy, 0.0), hl, tracer)
+    c_fac = max(1.0, k_pass)
+    sig0 = _signal(q, aux, h_dry, c_fac)
+    mx, my = _speed_limit(h, np.where(wet, q[HU] - c * dmx, 0.0), np.where(wet, q[HV] - c * dmy, 0.0), sig0, aux, dt,
+                          do_y, h_dry)
+    qs = _updated(q, wall, h, mx, my, hl, tracer)
     kap2, kg2, F2, G2, _ = fluxes(qs, kap1, 0.0, (F[6], G[6] if do_y else None))
     dh, dmx, dmy, dl = _balance(F2, G2, kg2, qs[H], fx, fy, do_y)
     h, hl = _clip(0.5 * q[H] + 0.5 * (qs[H] - c * dh), 0.5 * q[HL] + 0.5 * (qs[HL] - c * dl), h_tol)
     mx, my = _sources(h, 0.5 * q[HU] + 0.5 * (qs[HU] - c * dmx), 0.5 * q[HV] + 0.5 * (qs[HV] - c * dmy), dt, qs,
                       kap2, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature, transverse, do_y,
                       F2, G2)
+    mx, my = _speed_limit(h, mx, my, _signal(qs, aux, h_dry, c_fac), aux, dt, do_y, h_dry, own=sig0)
     qn = _updated(q, wall, h, mx, my, hl, tracer)
     return qn, dt, rate

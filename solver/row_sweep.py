@@ -42,7 +42,8 @@ from .faces import face_flux
 from .riemann import hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
-                      no_penetration, pore_fluid_drag, stopping_impulse, transverse_shear, wave_coefficient)
+                      no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
+                      wave_coefficient)
 from .state import (CXX, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
                     MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NSTAT, ST_CHANGED, ST_CLIPPED, ST_HMIN,
                     ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL, ST_OUT, ST_RATE_X)
@@ -56,8 +57,8 @@ S_GX, S_GY, S_GZ, S_CXX, S_CYY, S_INVA, S_WALL, S_LENW, S_DISTW, S_LENS, S_DISTS
 NSTATIC = 14
 
 # ring of primitives, field rows of one slot
-R_H, R_HU, R_HV, R_HL, R_U, R_V, R_LAM, R_KAP, R_STRESS, R_BAND, R_WALL, R_IH = range(12)
-NRING = 12
+R_H, R_HU, R_HV, R_HL, R_U, R_V, R_LAM, R_KAP, R_STRESS, R_BAND, R_WALL, R_IH, R_SIG = range(13)
+NRING = 13
 # ring of coefficients: k_ap, kappa g_z, c = sqrt(kg h), P = kg h^2 / 2 (both of the depth zeroed below h_dry)
 K_K, K_KG, K_C, K_P = range(4)
 NK = 4
@@ -120,7 +121,7 @@ def _srow(t, ny, jr):
 
 
 @njit(inline="always", **_JIT)
-def _gather_cell(q, lam, kap, St, sb, j, i, c, h_dry, tracer, R, r0):
+def _gather_cell(q, lam, kap, St, sb, j, i, c, h_dry, c_fac, tracer, R, r0):
     """Primitives of grid cell (j, i) into column c of the ring slot at offset r0 (sb: its static row)."""
     i = _u(i)
     h = q[H, j, i]
@@ -143,6 +144,7 @@ def _gather_cell(q, lam, kap, St, sb, j, i, c, h_dry, tracer, R, r0):
     R[_u(r0 + R_STRESS * W + c)] = effective_normal_stress(lm, gz, h)
     R[_u(r0 + R_BAND * W + c)] = dead_band(u, v, gz, h)
     R[_u(r0 + R_WALL * W + c)] = St[_u(sb + S_WALL * W + c)]
+    R[_u(r0 + R_SIG * W + c)] = signal_speed(u, v, gz, h if wet else 0.0, c_fac)
     if tracer:
         R[_u(r0 + R_HL * W + c)] = q[HL, j, i]
 
@@ -156,7 +158,7 @@ def _ghost(R, r0, c):
 
 
 @njit(**_JIT)
-def _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, tracer, R, s):
+def _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, c_fac, tracer, R, s):
     """Primitives of grid row ``jr`` (a wall row if outside the grid), columns ca .. ca+mt-1 (local la ..) and the
     two ghost columns on either side (the next strip's cells, or walls outside the grid), into ring slot ``s``."""
     ny, nx = q.shape[1], q.shape[2]
@@ -167,10 +169,10 @@ def _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, tracer, R, s):
         return
     sb = _srow(t, ny, jr)
     for n in range(mt):
-        _gather_cell(q, lam, kap, St, sb, jr, ca + n, la + n, h_dry, tracer, R, r0)
+        _gather_cell(q, lam, kap, St, sb, jr, ca + n, la + n, h_dry, c_fac, tracer, R, r0)
     for d in (-2, -1, mt, mt + 1):
         if 0 <= ca + d < nx:
-            _gather_cell(q, lam, kap, St, sb, jr, ca + d, la + d, h_dry, tracer, R, r0)
+            _gather_cell(q, lam, kap, St, sb, jr, ca + d, la + d, h_dry, c_fac, tracer, R, r0)
         else:
             _ghost(R, r0, la + d)
 
@@ -412,6 +414,13 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
             load = centripetal_load(load, St[_u(sb + S_CXX * W + c)], St[_u(sb + S_CYY * W + c)], mx / hh, my / hh)
         res = basal_coulomb(lm, load, h, tanphi)
         mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, hh) if visc > 0.0 else 0.0)
+        # no faster than any wave could have brought it (solver.sources.speed_limit)
+        sig = max(R[_u(r0 + R_SIG * W + c)], max(R[_u(r0 + R_SIG * W + e)], R[_u(r0 + R_SIG * W + w)]))
+        if do_y:
+            sig = max(sig, max(R[_u(rN + R_SIG * W + c)], R[_u(rS + R_SIG * W + c)]))
+        gx = St[_u(sb + S_GX * W + c)]
+        gy = St[_u(sb + S_GY * W + c)]
+        mx, my = speed_limit(mx, my, h, sig + dt * math.sqrt(gx * gx + gy * gy))
         wet = h > h_dry
         wall = R[_u(r0 + R_WALL * W + c)] != 0.0
         O[_u(c)] = hs if wall else h
@@ -488,13 +497,14 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
     """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row)."""
     ny, nx = q.shape[1], q.shape[2]
     la = ca - t * TW + 2
+    c_fac = max(1.0, k_pass)
     R = np.empty(4 * NRING * W)
     K = np.empty(2 * NK * W)
     Y = np.empty(NFLUX * W)
     G = np.zeros(2 * NFLUX * W)
     O = np.empty(5 * W)
     for jr in range(ja - 2, ja + 2):
-        _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, tracer, R, jr % 4)
+        _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, c_fac, tracer, R, jr % 4)
     for jr in range(ja - 1, ja + 1):
         _coefficients_row(R, K, St, t, ny, jr % 4, (jr - 1) % 4, (jr + 1) % 4, jr % 2, jr, la, mt, k_act,
                           k_pass, mode, h_dry, strain_k, dt_prev)
@@ -507,7 +517,7 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
     x_lo = ca == 0 and open_x_lo
     x_hi = ca + mt == nx and open_x_hi
     for j in range(ja, jb):
-        _gather_row(q, lam, kap, St, t, j + 2, ca, la, mt, h_dry, tracer, R, (j + 2) % 4)
+        _gather_row(q, lam, kap, St, t, j + 2, ca, la, mt, h_dry, c_fac, tracer, R, (j + 2) % 4)
         _coefficients_row(R, K, St, t, ny, (j + 1) % 4, j % 4, (j + 2) % 4, (j + 1) % 2, j + 1, la, mt, k_act,
                           k_pass, mode, h_dry, strain_k, dt_prev)
         gS = (j % 2) * NFLUX * W

@@ -149,6 +149,31 @@ def stopping_impulse(mx, my, m, dt, resistance, drag):
 
 
 @njit(**_PURE)
+def signal_speed(u, v, gz, h, c_fac):
+    """``|v| + 2 sqrt(c_fac g_z h)``: the fastest any material that the cell's state releases can move (its
+    dry-front speed, the Riemann invariant |v| + 2c, with ``c_fac = max(1, k_pass)`` bounding κ = (1 - λ) k + λ);
+    0 for a dry cell (u = v = h = 0 passed)."""
+    return math.sqrt(u * u + v * v) + 2.0 * math.sqrt(c_fac * gz * h)
+
+
+@njit(**_PURE)
+def speed_limit(mx, my, h, bound):
+    """Momentum with the speed ``|m| / h`` held to ``bound``.
+
+    After a first-order Godunov step a cell's velocity is a mass-weighted mean of the velocities in the Riemann
+    fans at its faces, and no material in a fan moves faster than the states' dry-front speeds |v| + 2c
+    (:func:`signal_speed`); gravity along the bed adds at most ``|g_bed| dt``; every other source is a
+    resistance.  So ``bound = max over the cell and its four neighbours of |v| + 2c, plus |g_bed| dt`` is a
+    property of the exact scheme, and a cell above it carries momentum that no wave brought: a film next to
+    held resting material that was pushed by the material's pressure (a face held by friction transmits it) and
+    given speeds of 10^2-10^3 m/s at depths of 1-3 h_dry.  Cells that obey the bound are untouched."""
+    m = math.sqrt(mx * mx + my * my)
+    lim = bound * h
+    r = lim / m if m > lim else 1.0
+    return mx * r, my * r
+
+
+@njit(**_PURE)
 def no_penetration(mx, my, closed_w, closed_e, closed_s, closed_n):
     """Momentum with its components into faces that carry no mass removed (``closed_*`` non-zero: a wall or a
     face held by static friction, :mod:`solver.faces`).

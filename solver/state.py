@@ -33,6 +33,7 @@ transverse-shear source:
     PU, PV    velocities
     PSTRESS   (1 - lambda) g_z h, the effective basal normal stress per unit density
     PBAND     dead band of velocity differences (solver.sources.dead_band)
+    PSIG      |v| + 2c, the cell's dry-front speed (solver.sources.signal_speed), for the speed limit
 """
 
 H, HU, HV, HL = 0, 1, 2, 3
@@ -47,8 +48,8 @@ NFACE = 2
 FH, FN, FT, FL, FC, FS, FX = 0, 1, 2, 3, 4, 5, 6
 NFLUX = 7
 
-PU, PV, PSTRESS, PBAND = 0, 1, 2, 3
-NPRIM = 4
+PU, PV, PSTRESS, PBAND, PSIG = 0, 1, 2, 3, 4
+NPRIM = 5
 
 # How a face is held by static friction (solver.faces): not at all, between two resting cells, or with only the
 # left / right cell at rest (the moving side meets a wall)

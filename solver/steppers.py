@@ -175,7 +175,7 @@ class SecondOrder(_Stepper):
         j0, j1, i0, i1 = box
         update(q0, qs, qn, a, dt, p.F, p.G, s.aux, s.fx, s.fy, s.wall, self.state.lam, self.state.kap, p.kg, p.P,
                s.tanphi, s.sin_phi_int, s.visc, s.h_dry, s.h_tol, s.h_film, sources, s.do_y, s.curvature, s.transverse,
-               s.tracer, j0, j1, i0, i1, p.stats)
+               s.tracer, max(1.0, s.k_pass), j0, j1, i0, i1, p.stats)
         return float(p.stats[j0:j1, ST_HMIN].min()) >= 0.0
 
     def advance(self, box, dt: float, fluxes_known: bool = False):
