@@ -7,6 +7,7 @@ and the dry bed took 11 times the steps of the bed wetted to 1 mm (959 against 8
 """
 
 import numpy as np
+import pytest
 
 from solver import Material, Scene, Terrain, simulate
 
@@ -41,3 +42,19 @@ def test_the_rear_of_a_layer_leaving_a_dry_bed_moves_within_the_riemann_invarian
     r = simulate(Scene(t, h0, velocity=(u0, 0.0), boundary="open"), water, t_end=1.0, stop_at_rest=False)
     assert r.max_speed.max() <= u0 + 2.0 * c0
     assert r.mass_error < 1e-13
+
+
+@pytest.mark.parametrize("order", [1, 2])
+def test_a_film_beside_held_resting_material_is_not_shot_off(order):
+    # A 0.1 m block held by friction on a flat bed (its edge drive 0.049 is below the resistance 0.082), a film of
+    # 3 h_dry beside it.  The held face transmits the block's pressure, and the film, with no mass to speak of,
+    # used to leave at 66 000 m/s.  No material can move faster than the dry-front speeds |v| + 2c of the states
+    # (Ritter: 2 sqrt(g h0) = 1.98 m/s here); the scheme's per-step bound may exceed that, not by orders
+    t = Terrain.plane(0.0, nx=20, dx=0.2)
+    h0 = np.zeros((1, 20))
+    h0[0, :10] = 0.1
+    h0[0, 10] = 3e-7
+    r = simulate(Scene(t, h0), Material(phi_bed=40.0, phi_int=40.0), 2.0, order=order, stop_at_rest=False)
+    front = 2.0 * np.sqrt(9.81 * 0.1)
+    assert r.max_speed.max() < 2.0 * front
+    assert r.mass_error < 1e-14
