@@ -21,6 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
+from solver.simulation import check_gauges
+
 from . import cost, store
 from .inputs import member_scene, warm_up_inputs
 from .params import member_hash, members, varied
@@ -233,6 +235,10 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         raise ValueError("the study is too costly to run as it is: " + "; ".join(over) +
                          ". Pass --accept-cost to run it anyway")
     template_scene = member_scene(study, rows[0])
+    try:
+        check_gauges(study.outputs.gauges, template_scene.terrain)
+    except ValueError as exc:
+        raise ValueError(f"outputs.{exc}") from None
     remote = connect(scheduler) if scheduler else None      # before anything is written
     try:
         if fresh and out.exists():

@@ -10,6 +10,11 @@ from .terrain import Terrain
 
 EDGES = ("x_lo", "x_hi", "y_lo", "y_hi")
 EDGE_KINDS = ("wall", "open")
+# the range of a physical release: nothing on Earth flows 10 km deep or faster than 1 km/s, and a release thinner
+# than a nanometre is below what the dry threshold (1e-6 of the deepest release) can resolve in double precision
+MAX_DEPTH = 1e4         # m
+MIN_RELEASE = 1e-9      # m
+MAX_SPEED = 1e3         # m/s
 
 
 @dataclass(frozen=True, eq=False)
@@ -19,11 +24,12 @@ class Scene:
     Parameters
     ----------
     terrain : :class:`~solver.terrain.Terrain`
-    depth : (ny, nx) initial bed-normal depth h0 (m), finite and >= 0.
+    depth : (ny, nx) initial bed-normal depth h0 (m), finite and >= 0, at most 1e4 m; the deepest point at least
+        1e-9 m unless nothing is released.
     walls : optional (ny, nx) bool mask of reflective wall cells (flume walls, gates, barriers, a slot).
     boundary : ``"wall"`` or ``"open"`` for every domain edge, or a dict with keys ``x_lo, x_hi, y_lo, y_hi``.
         An open edge lets mass leave (it is counted in ``mass_outflow``) and never lets any in.
-    velocity : optional initial bed-parallel velocity ``(u, v)`` (m/s), scalars or (ny, nx) arrays.
+    velocity : optional initial bed-parallel velocity ``(u, v)`` (m/s), scalars or (ny, nx) arrays, at most 1e3 m/s.
     """
 
     terrain: Terrain
@@ -44,6 +50,13 @@ class Scene:
             raise ValueError("depth must be finite everywhere (found NaN or infinity)")
         if np.any(depth < 0.0):
             raise ValueError(f"depth must be >= 0 m everywhere, got a minimum of {depth.min():g} m")
+        deepest = float(depth.max()) if depth.size else 0.0
+        if deepest > MAX_DEPTH:
+            raise ValueError(f"depth must be at most {MAX_DEPTH:g} m, got {deepest:g} m")
+        if 0.0 < deepest < MIN_RELEASE:
+            raise ValueError(f"depth: the deepest release must be at least {MIN_RELEASE:g} m (or everything 0), got "
+                             f"{deepest:g} m; thinner films have no velocity in the solver and their squares "
+                             f"underflow")
         object.__setattr__(self, "depth", depth)
 
         if self.walls is None:
@@ -80,8 +93,9 @@ class Scene:
                     else np.asarray(comp, dtype=float)
                 if a.shape != shape:
                     raise ValueError(f"{name} must be a scalar or have shape {shape}, got {a.shape}")
-                if not np.all(np.isfinite(a)):
-                    raise ValueError(f"{name} must be finite")
+                if not np.all(np.isfinite(a)) or np.any(np.abs(a) > MAX_SPEED):
+                    raise ValueError(f"{name} must be finite and at most {MAX_SPEED:g} m/s in magnitude, got up "
+                                     f"to {float(np.max(np.abs(a))):g}")
                 uv.append(np.array(a))
             object.__setattr__(self, "velocity", tuple(uv))
 

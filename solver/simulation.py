@@ -91,6 +91,23 @@ def _check(name, value, lo, hi, lo_open=True, hi_open=False):
                          f"got {value!r}")
 
 
+def check_gauges(gauges, terrain) -> list:
+    """The gauge points as (x, y) floats, each finite and on the grid (within half a cell of its outer centres)."""
+    out = []
+    xlo, xhi = terrain.x[0] - 0.5 * terrain.dx, terrain.x[-1] + 0.5 * terrain.dx
+    ylo, yhi = terrain.y[0] - 0.5 * terrain.dy, terrain.y[-1] + 0.5 * terrain.dy
+    for k, p in enumerate(gauges):
+        try:
+            x, y = (float(v) for v in p)
+        except (TypeError, ValueError):
+            raise ValueError(f"gauges[{k}] must be a point (x, y) in metres, got {p!r}") from None
+        if not (math.isfinite(x) and math.isfinite(y) and xlo <= x <= xhi and ylo <= y <= yhi):
+            raise ValueError(f"gauges[{k}] = ({x:g}, {y:g}) must lie on the grid: x in [{xlo:g}, {xhi:g}], "
+                             f"y in [{ylo:g}, {yhi:g}] m")
+        out.append((x, y))
+    return out
+
+
 def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl: float = 0.8,
              stop_at_rest: bool = True, *, h_dry: float | None = None, save_times=(), gauges=(),
              track_maxima: bool = True, arrival_depth: float | None = None, rest_ke_fraction: float = 1e-6,
@@ -149,6 +166,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
 
     terrain = scene.terrain
     ny, nx = terrain.shape
+    gauges = check_gauges(gauges, terrain)
     hmax = float(scene.depth.max())
     if deposit_threshold is None:
         deposit_threshold = 1e-2 * hmax

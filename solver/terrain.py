@@ -75,6 +75,19 @@ class Terrain:
     g: float = G
     description: str = ""
 
+    def __post_init__(self):
+        g = float(self.g) if isinstance(self.g, (int, float)) and not isinstance(self.g, bool) else math.nan
+        if not (math.isfinite(g) and 0.0 < g <= 1000.0):
+            raise ValueError(f"g must be a gravitational acceleration in (0, 1000] m/s^2, got {self.g!r}")
+        for name in ("x", "y"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise ValueError(f"the cell centres' {name} coordinates must be finite (check the grid's origin, "
+                                 f"x0 / y0 / x_min)")
+        for name in ("aux", "fx", "fy"):
+            if not np.all(np.isfinite(getattr(self, name))):
+                raise ValueError("z: the bed's slopes, areas or curvatures overflow (elevation differences of "
+                                 f"{float(np.ptp(self.z)):.3g} m across the grid); give elevations in metres")
+
     @property
     def shape(self) -> tuple[int, int]:
         return self.aux.shape[1], self.aux.shape[2]
@@ -205,26 +218,27 @@ class Terrain:
                              f"every elevation must be a finite number")
         dx = _positive("dx", dx)
         dy = dx if dy is None else _positive("dy", dy)
-        bx = np.gradient(z, dx, axis=1) if nx > 1 else np.zeros_like(z)
-        by = np.gradient(z, dy, axis=0) if ny > 1 else np.zeros_like(z)
-        sx = np.sqrt(1.0 + bx * bx)
-        n = np.sqrt(1.0 + bx * bx + by * by)
-        aux = np.zeros((NAUX, ny, nx))
-        aux[GX] = -g * bx / sx
-        aux[GY] = -g * by / (sx * n)
-        aux[GZ] = g / n
-        aux[INVA] = 1.0 / (dx * dy * n)
-        aux[CXX] = _facet_curvature(z, dx, axis=1)
-        aux[CYY] = _facet_curvature(z, dy, axis=0)
+        with np.errstate(over="ignore", invalid="ignore"):   # an overflow is refused by __post_init__
+            bx = np.gradient(z, dx, axis=1) if nx > 1 else np.zeros_like(z)
+            by = np.gradient(z, dy, axis=0) if ny > 1 else np.zeros_like(z)
+            sx = np.sqrt(1.0 + bx * bx)
+            n = np.sqrt(1.0 + bx * bx + by * by)
+            aux = np.zeros((NAUX, ny, nx))
+            aux[GX] = -g * bx / sx
+            aux[GY] = -g * by / (sx * n)
+            aux[GZ] = g / n
+            aux[INVA] = 1.0 / (dx * dy * n)
+            aux[CXX] = _facet_curvature(z, dx, axis=1)
+            aux[CYY] = _facet_curvature(z, dy, axis=0)
 
-        lx = dy * np.sqrt(1.0 + by * by)      # length of x faces, per cell
-        ly = dx * sx                          # length of y faces, per cell
-        fx = np.empty((NFACE, ny, nx + 1))
-        fx[LEN] = _face_mean(lx, axis=1)
-        fx[DIST] = _face_mean(dx * sx, axis=1)
-        fy = np.empty((NFACE, ny + 1, nx))
-        fy[LEN] = _face_mean(ly, axis=0)
-        fy[DIST] = _face_mean(dy * np.sqrt(1.0 + by * by), axis=0)
+            lx = dy * np.sqrt(1.0 + by * by)      # length of x faces, per cell
+            ly = dx * sx                          # length of y faces, per cell
+            fx = np.empty((NFACE, ny, nx + 1))
+            fx[LEN] = _face_mean(lx, axis=1)
+            fx[DIST] = _face_mean(dx * sx, axis=1)
+            fy = np.empty((NFACE, ny + 1, nx))
+            fy[LEN] = _face_mean(ly, axis=0)
+            fy[DIST] = _face_mean(dy * np.sqrt(1.0 + by * by), axis=0)
         x = x0 + (np.arange(nx) + 0.5) * dx
         y = y0 + (np.arange(ny) + 0.5) * dy
         return cls(x=x, y=y, z=z.copy(), horizontal=np.broadcast_to(x - x0, (ny, nx)).copy(), dx=dx, dy=dy,

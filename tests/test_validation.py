@@ -55,6 +55,50 @@ def test_simulate_errors(kwargs, words):
     assert words in str(e.value)
 
 
+def _plane():
+    return Terrain.plane(30.0, nx=40, ny=10, dx=0.1)
+
+
+def _pile(t):
+    h0 = np.zeros(t.shape)
+    h0[3:7, 5:10] = 0.1
+    return h0
+
+
+# bad calls that used to be accepted and then returned NaN depths, hung, or ran with unphysical values
+@pytest.mark.parametrize("make, words", [
+    (lambda: Terrain.plane(10.0, nx=10, dx=0.1, g=-9.81), ["g must be", "(0, 1000]", "-9.81"]),
+    (lambda: Terrain.plane(10.0, nx=10, dx=0.1, g=0.0), ["g must be", "(0, 1000]"]),
+    (lambda: Terrain.from_dem(np.zeros((5, 5)), dx=1.0, x0=np.nan), ["x coordinates must be finite", "x0"]),
+    (lambda: Terrain.from_dem(np.zeros((5, 5)), dx=1.0, y0=np.inf), ["y coordinates must be finite", "y0"]),
+    (lambda: Terrain.from_dem(np.arange(40)[None, :] * 1e200 * np.ones((10, 1)), dx=0.1),
+     ["z: the bed's slopes", "overflow"]),
+    (lambda: Scene(_plane(), np.where(_pile(_plane()) > 0, 1e-250, 0.0)), ["deepest release", "1e-09 m", "1e-250"]),
+    (lambda: Scene(_plane(), _pile(_plane()) * 1e13), ["depth must be at most 10000 m", "1e+12"]),
+    (lambda: Scene(_plane(), _pile(_plane()), velocity=(1e300, 0.0)), ["velocity[0]", "at most 1000 m/s"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, gauges=[(1e6, 0.0)]),
+     ["gauges[0] = (1e+06, 0) must lie on the grid", "x in [0, 4]"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, gauges=[(1.0, 0.0), (np.nan, 0.0)]),
+     ["gauges[1] = (nan, 0)"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, gauges=[(1.0,)]),
+     ["gauges[0] must be a point (x, y)"]),
+], ids=["g<0", "g=0", "x0 NaN", "y0 inf", "1e200 ramp", "1e-250 film", "1e12 m release", "1e300 m/s",
+        "gauge off the grid", "gauge NaN", "gauge not a point"])
+def test_bad_calls_that_used_to_pass_are_refused_by_name(make, words):
+    with pytest.raises(ValueError) as e:
+        make()
+    for w in words:
+        assert w in str(e.value), str(e.value)
+
+
+def test_the_physical_limits_of_a_release_are_still_accepted():
+    t = _plane()
+    assert Scene(t, np.where(_pile(t) > 0, 1e-6, 0.0)).volume > 0.0        # a 1 um film
+    assert Scene(t, _pile(t) * 500.0).volume > 0.0                          # 50 m deep
+    assert Scene(t, np.zeros(t.shape)).volume == 0.0                        # nothing released
+    assert Scene(t, _pile(t), velocity=(100.0, 0.0)).velocity[0].max() == 100.0
+
+
 def test_ascii_grid_round_trip(tmp_path):
     from solver import write_ascii_grid
     z = np.add.outer(np.arange(5) * 0.3, np.arange(7) * -0.2)

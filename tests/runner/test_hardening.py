@@ -157,6 +157,17 @@ def test_an_unreachable_scheduler_is_refused_and_nothing_is_written(mini_study, 
     assert not out.exists() and not list(tmp_path.glob(".r.zarr*"))
 
 
+def test_a_gauge_off_the_grid_is_refused_before_anything_is_written(mini_study, tmp_path):
+    """Once accepted and recorded at the nearest edge cell as if it were there; now exit 2, one line."""
+    p = mini_study()
+    p.write_text(p.read_text().replace("gauges = [[0.7, 0.3]]", "gauges = [[0.7, 0.3], [70.0, 0.3]]"))
+    out = tmp_path / "r.zarr"
+    r = _cli("run", p, "--out", out, "--workers", "1", cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "outputs.gauges[1] = (70, 0.3) must lie on the grid" in r.stderr, r.stderr
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("ellipse, words", [
     ("x = 5.0, y = 0.3, rx = 0.12, ry = 0.1, depth = 0.05", ["release_ellipse", "puts no material on the grid"]),
     ("x = 0.5, y = 0.3, rx = 0.0, ry = 0.1, depth = 0.05", ["release_ellipse.rx must be > 0", "0.0"]),
