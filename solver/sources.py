@@ -164,9 +164,10 @@ def speed_limit(mx, my, h, bound):
     fans at its faces, and no material in a fan moves faster than the states' dry-front speeds |v| + 2c
     (:func:`signal_speed`); gravity along the bed adds at most ``|g_bed| dt``; every other source is a
     resistance.  So ``bound = max over the cell and its four neighbours of |v| + 2c, plus |g_bed| dt`` is a
-    property of the exact scheme, and a cell above it carries momentum that no wave brought: a film next to
-    held resting material that was pushed by the material's pressure (a face held by friction transmits it) and
-    given speeds of 10^2-10^3 m/s at depths of 1-3 h_dry.  Cells that obey the bound are untouched."""
+    property of the exact scheme (on a uniform grid; a bed-fitted DEM grid bends it a little).  A cell above it
+    carries momentum that no wave brought: a film next to held resting material, pushed by the material's pressure
+    (a face held by friction transmits it) to 10^2-10^3 m/s at depths of 1-3 h_dry.  Cells that obey the bound are
+    untouched."""
     m = math.sqrt(mx * mx + my * my)
     lim = bound * h
     r = lim / m if m > lim else 1.0
