@@ -34,6 +34,12 @@ from .state import CXX, CYY, DIST, GX, GY, GZ, INVA, LEN, NAUX, NFACE
 G = 9.81
 
 
+# what an ESRI ASCII grid may hold, and the bounds its reader keeps
+ASCII_KEYS = ("ncols", "nrows", "xllcorner", "yllcorner", "xllcenter", "yllcenter", "cellsize", "nodata_value")
+MAX_DEM_CELLS = 4e8             # 20 000 x 20 000
+MAX_BYTES_PER_VALUE = 64        # digits, sign, exponent and separators of one value, generously
+
+
 def _positive(name: str, value: float) -> float:
     value = float(value)
     if not math.isfinite(value) or value <= 0.0:
@@ -256,7 +262,15 @@ class Terrain:
         if path.suffix.lower() == ".npy":
             if dx is None:
                 raise ValueError("dx: a .npy DEM carries no cell size; pass dx (m) > 0")
-            return cls.from_dem(np.load(path), dx=dx, g=g)
+            if not path.is_file():
+                raise ValueError(f"path: {str(path)!r} is not a regular file")
+            try:
+                z = np.load(path, mmap_mode="r", allow_pickle=False)
+            except (ValueError, OSError, EOFError):
+                raise ValueError(f"{path}: not a NumPy .npy array of elevations") from None
+            if z.size > MAX_DEM_CELLS:
+                raise ValueError(f"{path}: {z.size:,} cells exceed the {MAX_DEM_CELLS:.0e} a DEM may hold")
+            return cls.from_dem(np.array(z, dtype=float), dx=dx, g=g)
         if path.suffix.lower() in (".tif", ".tiff"):
             try:
                 import rasterio  # optional: pip install .[geo]
@@ -273,21 +287,45 @@ class Terrain:
 
     @classmethod
     def _from_ascii(cls, path: Path, g: float) -> "Terrain":
+        """An ESRI ASCII grid, read with bounds: a regular file only, a header of at most 8 short ``KEY VALUE``
+        lines, a grid of at most :data:`MAX_DEM_CELLS` cells, and no more bytes than such a grid can take.  No
+        error quotes the file's contents (a DEM path pointed at a system file must not print it)."""
+        if not path.is_file():
+            raise ValueError(f"path: {str(path)!r} is not a regular file (an ESRI ASCII grid, .npy or GeoTIFF)")
         header = {}
-        with open(path) as fh:
-            for _ in range(6):
+        with open(path, "rb") as fh:
+            for n in range(8):
                 pos = fh.tell()
-                line = fh.readline()
-                parts = line.split()
-                if len(parts) != 2 or parts[0][0].isdigit() or parts[0][0] in "-+.":
+                raw = fh.readline(256)
+                parts = raw.split()
+                if len(parts) != 2 or parts[0][:1].isdigit() or parts[0][:1] in (b"-", b"+", b"."):
                     fh.seek(pos)
                     break
-                header[parts[0].lower()] = float(parts[1])
-            data = np.loadtxt(fh, dtype=float, ndmin=2)
-        for key in ("ncols", "nrows", "cellsize"):
-            if key not in header:
-                raise ValueError(f"{path}: ESRI ASCII header lacks {key!r}")
-        nrows, ncols = int(header["nrows"]), int(header["ncols"])
+                key = parts[0].decode("ascii", "replace").lower()
+                if key not in ASCII_KEYS:
+                    raise ValueError(f"{path}: header line {n + 1} is not an ESRI ASCII header line (one of "
+                                     f"{', '.join(ASCII_KEYS)} and a number); is this a DEM?")
+                try:
+                    header[key] = float(parts[1])
+                except ValueError:
+                    raise ValueError(f"{path}: header line {n + 1} ({key}) must hold a number") from None
+            for key in ("ncols", "nrows", "cellsize"):
+                if key not in header:
+                    raise ValueError(f"{path}: ESRI ASCII header lacks {key!r}; is this a DEM?")
+            nrows, ncols = header["nrows"], header["ncols"]
+            if not (nrows == int(nrows) >= 1 and ncols == int(ncols) >= 1 and nrows * ncols <= MAX_DEM_CELLS):
+                raise ValueError(f"{path}: nrows and ncols must be whole numbers >= 1 with at most "
+                                 f"{MAX_DEM_CELLS:.0e} cells, got {nrows:g} x {ncols:g}")
+            nrows, ncols = int(nrows), int(ncols)
+            limit = pos + nrows * ncols * MAX_BYTES_PER_VALUE
+            if path.stat().st_size > limit:
+                raise ValueError(f"{path}: {path.stat().st_size:,} bytes is more than a {nrows} x {ncols} grid can "
+                                 f"hold ({MAX_BYTES_PER_VALUE} bytes a value at most); is this a DEM?")
+            try:
+                data = np.loadtxt(fh, dtype=float, ndmin=2)
+            except ValueError:
+                raise ValueError(f"{path}: the grid below the header must hold numbers only, {nrows} rows of "
+                                 f"{ncols}") from None
         if data.shape != (nrows, ncols):
             raise ValueError(f"{path}: header says {nrows} rows x {ncols} columns, data has {data.shape}")
         x0 = header.get("xllcorner", header.get("xllcenter", 0.0))

@@ -99,6 +99,38 @@ def test_the_physical_limits_of_a_release_are_still_accepted():
     assert Scene(t, _pile(t), velocity=(100.0, 0.0)).velocity[0].max() == 100.0
 
 
+@pytest.mark.parametrize("text, words", [
+    ("SECRET_TOKEN=abc123\nHOME=/root\n", ["ESRI ASCII header lacks 'ncols'", "is this a DEM?"]),
+    ("root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1::/usr/sbin\n", ["ESRI ASCII header lacks 'ncols'"]),
+    ("HOME /root/secret\n", ["header line 1 is not an ESRI ASCII header line"]),
+    ("ncols 2\nnrows 2\ncellsize 1\n1 2\nsecret words\n", ["must hold numbers only, 2 rows of 2"]),
+    ("ncols secret\n", ["header line 1 (ncols) must hold a number"]),
+    ("ncols 2\nnrows 2\ncellsize 1\n" + "1" * 100_000, ["bytes is more than a 2 x 2 grid can hold"]),
+    ("ncols 1e9\nnrows 1e9\ncellsize 1\n", ["at most 4e+08 cells"]),
+], ids=["environment", "passwd", "key and value", "words in the grid", "word for a number", "no newlines",
+        "huge header"])
+def test_a_file_that_is_not_a_dem_is_refused_without_quoting_it(tmp_path, text, words):
+    p = tmp_path / "dem.asc"
+    p.write_text(text)
+    with pytest.raises(ValueError) as e:
+        Terrain.from_file(p)
+    msg = str(e.value)
+    for w in words:
+        assert w in msg, msg
+    for secret in ("SECRET", "abc123", "root:x", "/root", "secret", "daemon", "11111"):
+        assert secret not in msg, msg
+
+
+def test_a_device_or_folder_is_not_read_as_a_dem(tmp_path):
+    for path in ("/dev/zero", str(tmp_path)):
+        with pytest.raises(ValueError, match="is not a regular file"):
+            Terrain.from_file(path)
+    bad = tmp_path / "z.npy"
+    bad.write_text("not an array")
+    with pytest.raises(ValueError, match="not a NumPy .npy array"):
+        Terrain.from_file(bad, dx=1.0)
+
+
 def test_ascii_grid_round_trip(tmp_path):
     from solver import write_ascii_grid
     z = np.add.outer(np.arange(5) * 0.3, np.arange(7) * -0.2)
