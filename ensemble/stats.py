@@ -186,12 +186,12 @@ def _more_sobol(ds: xr.Dataset) -> list[str]:
     """One line of first-order / total Sobol indices for the deepest deposit, the volume that left the grid and the
     arrival at each gauge (where every member has a finite value: a member whose mass all left has no runout, one
     that never reached a gauge no arrival)."""
-    cases = [("max_thickness", ds), ("volume_outflow", ds)]
+    cases = [("max_thickness", "max_thickness", ds), ("volume_outflow", "volume_outflow", ds)]
     if "gauge_arrival" in ds:
-        cases += [(f"gauge_arrival at x = {x:g} m", ds.isel(gauge=k)) for k, x in enumerate(ds["gauge_x"].values)]
+        cases += [("gauge_arrival", f"gauge_arrival at x = {x:g} m", ds.isel(gauge=k))
+                  for k, x in enumerate(ds["gauge_x"].values)]
     lines = []
-    for label, part in cases:
-        var = label.split(" ")[0]
+    for var, label, part in cases:
         try:
             idx = sobol_indices(part, var)
         except ValueError as exc:

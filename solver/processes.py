@@ -22,7 +22,7 @@ from .state import H, HL
 
 
 class ConstantPorePressure:
-    """λ = λ0 everywhere, all the time: nothing to do."""
+    """λ = λ0 everywhere, all the time: nothing to do.  Also what the other processes of λ share."""
 
     name = None
     tracer = False
@@ -43,7 +43,7 @@ class ConstantPorePressure:
         pass
 
 
-class EvolvingPorePressure:
+class EvolvingPorePressure(ConstantPorePressure):
     """Hydrostatic before release, a linear rise to λ0 over ``ramp_time``, then h λ advected with the mass flux
     (the stepper's tracer) and relaxed exactly between steps towards hydrostatic, or towards 0 in drained coarse
     snouts, faster in snouts, and never upwards (:func:`solver.pore_pressure.relax`).
@@ -55,8 +55,6 @@ class EvolvingPorePressure:
 
     name = "closure"
     tracer = True
-    keep_mass_flux = False
-    volume_change = 0.0
 
     def __init__(self, model: PorePressure, material: Material, shape):
         self.model = model
@@ -72,10 +70,6 @@ class EvolvingPorePressure:
         self.rest_after = model.ramp_time
         self.snout_share = float("nan")
         self.snout_eps, self.snout_step = model.snout_thresholds
-
-    def lambda_of(self, state: State) -> np.ndarray:
-        """The basal pore-pressure ratio p_b / σ of each cell (the array itself, updated in place)."""
-        return state.lam
 
     def start(self, state: State) -> None:
         pp = self.model

@@ -31,13 +31,12 @@ from solver.plan import initial_state, make_setup
 from solver.processes import pore_pressure_process
 from solver.steppers import make_stepper
 
+from .experiments import DEBRIS, DILATANCY
+from .experiments import DILATANCY_DEBRIS as DILATANT
+
 # the debris of Table 1 with the paper's closure (no ramp: the snout flags and the relaxation run from the start),
-# and D-Claw's debris with the dilatancy model; both move on the 35 deg plane
-DEBRIS = Material(phi_bed=28.0, phi_int=42.0, lambda0=0.9, rho=2000.0, rho_f=1200.0, viscosity=0.1, fluid_fraction=0.4)
+# and D-Claw's debris with the dilatancy model (the USGS flume experiments' own); both move on the 35 deg plane
 CLOSURE = PorePressure(ramp_time=0.0, drained_snouts=True)
-DILATANCY = Dilatancy()
-DILATANT = DILATANCY.kernel_material(Material(phi_bed=40.7, phi_int=40.7, rho=2076.0, rho_f=1100.0, viscosity=0.01,
-                                              fluid_fraction=0.39))
 
 
 def wet_scene(n: int, seed: int = 0) -> tuple[Scene, Material]:
@@ -60,7 +59,7 @@ def numba_rate(n, order, threads, steps, repeat) -> float:
 def model_rate(n, material, model, steps, repeat) -> float:
     """Whole-run rate, one thread, first order, of ``material`` with the pore-pressure ``model`` (None: λ constant)."""
     numba.set_num_threads(1)
-    scene = Scene(wet_scene(n)[0].terrain, wet_scene(n)[0].depth)
+    scene = wet_scene(n)[0]
     rates = []
     for _ in range(repeat):
         r = simulate(scene, material, t_end=1e9, stop_at_rest=False, max_steps=steps, track_maxima=False,
