@@ -23,6 +23,10 @@ def _scene(args) -> int:
         for n in names():
             print(f"{n}: {get(n).description}")
         return 0
+    if args.name.endswith(".toml"):
+        return _study_scene(args)
+    if args.maps is not None:
+        raise ValueError("--maps writes the maps of a study file's scene (runout scene STUDY.toml --maps FOLDER)")
     src = get(args.name)
     scene, material = src.scene(args.dx), src.material
     t = scene.terrain
@@ -31,8 +35,8 @@ def _scene(args) -> int:
     release_x = float((vol0.sum(axis=0) * t.x).sum() / vol0.sum())
     print(f"{args.name}: {src.description}")
     print(f"  grid {t.shape[0]} x {t.shape[1]} cells of {t.dx:.3g} m, released volume {_amount(scene.volume)}, "
-          f"phi_bed {material.phi_bed} deg, phi_int {material.phi_int} deg, order {args.order}")
-    r = simulate(scene, material, t_end=args.t_end or getattr(src, "t_end", 60.0), order=args.order,
+          f"phi_bed {material.phi_bed} deg, phi_int {material.phi_int} deg, order {args.order or 1}")
+    r = simulate(scene, material, t_end=args.t_end or getattr(src, "t_end", 60.0), order=args.order or 1,
                  pore_pressure=src.pore_pressure)
     s = deposit_summary(r, t, threshold, origin_x=release_x)
     print(f"  stopped at t = {r.time:.3f} s after {r.steps} steps ({r.stop_reason}: {r.stop_rule})")
@@ -47,6 +51,79 @@ def _scene(args) -> int:
     print(f"  {r.cell_updates / max(r.wall_time, 1e-9) / 1e6:.1f} million cell updates per second "
           f"({r.wall_time:.2f} s wall, compile time excluded)")
     return 0
+
+
+def _study_scene(args) -> int:
+    """One run of a study file's nominal member, with a progress bar over simulated time, its deposit and its
+    runout along the thalweg, scored against the study's reference, and optionally its maps."""
+    import numpy as np
+    from tqdm import tqdm
+
+    from solver import simulate
+    from solver.deposit import deposit_summary, path_summary
+
+    from .inputs import build_member_inputs, member_path
+    from .study import load_study
+    from .task import member_scores
+
+    study = load_study(args.name)
+    values = study.nominal_values()
+    if args.dx is not None:
+        values["dx"] = args.dx
+    scene, material, pp, num = build_member_inputs(study, values)
+    if args.maps is not None:
+        _check_folder("--maps", args.maps)
+    t = scene.terrain
+    path = member_path(study, scene)
+    t_end = args.t_end or num["t_end"]
+    threshold = study.outputs.threshold or 1e-3 * float(scene.depth.max())
+    peak_threshold = study.outputs.peak_threshold or threshold
+    print(f"{study.name}: {t.description}, released volume {_amount(scene.volume)}, rheology {material.rheology}, "
+          f"phi_bed {material.phi_bed:g} deg, order {args.order or num['order']}")
+    with tqdm(total=t_end, unit="s", desc="simulated", bar_format="{l_bar}{bar}| {n:.1f}/{total:.0f} s "
+              "[{elapsed}<{remaining}]", disable=None) as bar:
+        def progress(now, bar=bar):
+            if now - bar.n >= 0.01 * t_end or now >= t_end:
+                bar.update(now - bar.n)
+        r = simulate(scene, material, t_end, order=args.order or num["order"], cfl=num["cfl"], pore_pressure=pp,
+                     deposit_threshold=threshold, progress=progress)
+    s = deposit_summary(r, t, threshold)
+    a = path_summary(r, scene, threshold, peak_threshold, path, study.scene.corridor)
+    along = "along the thalweg" if t.frame == "map" else "along x"
+    print(f"  stopped at t = {r.time:.1f} s after {r.steps} steps ({r.stop_reason}: {r.stop_rule}); "
+          f"{r.wall_time:.1f} s wall, {r.cfl_retries} steps redone")
+    print(f"  runout {along}: deposit (> {threshold:g} m) {a['runout']:.1f} m, travel angle "
+          f"{a['travel_angle']:.1f} deg; flow (peak depth > {peak_threshold:g} m) {a['runout_peak']:.1f} m, "
+          f"{a['travel_angle_peak']:.1f} deg")
+    print(f"  affected area (peak depth > {peak_threshold:g} m) {a['affected_area'] / 1e4:.3g} ha; deposit area "
+          f"{s['area'] / 1e4:.3g} ha, max thickness {s['max_thickness']:.3g} m; peak depth "
+          f"{np.nanmax(r.max_depth):.3g} m, peak speed {np.nanmax(r.max_speed):.3g} m/s")
+    if study.score is not None:
+        sc = member_scores(study, scene, r.max_depth > peak_threshold)
+        print(f"  against {study.score.reference}: CSI {sc['csi']:.3f}, HSS {sc['hss']:.3f}, TPR {sc['tpr']:.3f}, "
+              f"FPR {sc['fpr']:.4f}")
+    print(f"  volume balance: initial {_amount(r.mass_initial)}, final {_amount(r.mass_final)}, "
+          f"out {_amount(r.mass_outflow)}, relative error {r.mass_error:.1e}")
+    if args.maps is not None:
+        from pathlib import Path
+
+        from .export import RasterWriter
+        fmt = args.format or ("geotiff" if _has_rasterio() else "asc")
+        w = RasterWriter(t.x, t.y, t.crs, fmt)
+        Path(args.maps).mkdir(exist_ok=True)
+        nodata = ~t.valid_mask
+        for name, field in (("max_depth", r.max_depth), ("max_speed", r.max_speed), ("thickness", r.depth),
+                            ("arrival_time", r.arrival_time)):
+            print("  wrote", w.write(Path(args.maps) / name, np.where(nodata, np.nan, field), name))
+    return 0
+
+
+def _has_rasterio() -> bool:
+    try:
+        import rasterio  # noqa: F401
+    except ImportError:
+        return False
+    return True
 
 
 EXIT_FAILED_MEMBERS = 3         # runout run: the run finished, and the store holds failed members
@@ -132,6 +209,15 @@ def _check_writable(flag: str, path: str) -> None:
         raise ValueError(f"{flag} {path}: the folder {str(p.parent)!r} does not exist")
 
 
+def _check_folder(flag: str, path: str) -> None:
+    from pathlib import Path
+    p = Path(path)
+    if not str(path).strip() or (p.exists() and not p.is_dir()):
+        raise ValueError(f"{flag} must name a folder (made if missing), got {str(path)!r}")
+    if not p.exists() and not p.parent.is_dir():
+        raise ValueError(f"{flag} {path}: the folder {str(p.parent)!r} does not exist")
+
+
 def _plot(args) -> int:
     from pathlib import Path
 
@@ -143,6 +229,17 @@ def _plot(args) -> int:
     made = plot_all(xr.open_zarr(args.store), Path(args.out), args.threshold)
     for m in made:
         print(m)
+    return 0
+
+
+def _export(args) -> int:
+    from .export import export
+
+    _check_store(args.store)
+    _check_folder("--to", args.to)
+    files = export(args.store, args.to, fmt=args.format, members=args.members == "all", threshold=args.threshold,
+                   quantiles=args.quantiles)
+    print(f"{args.to}: {len(files)} rasters ({args.format}) and export.json")
     return 0
 
 
@@ -175,8 +272,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--version", action=_Version, help="print the version and the solver's source digest, and exit")
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("scene", help="run a built-in scene and print where the mass stopped (list: name them)")
-    s.add_argument("name", help="a built-in scene: collapse, slope, one of the paper's experiments, or 'list'")
-    s.add_argument("--order", type=int, default=1, help="1 (default) or 2")
+    s.add_argument("name", help="a built-in scene: collapse, slope, one of the paper's experiments, or 'list'; or "
+                   "a study file (STUDY.toml), whose nominal member runs with a progress bar")
+    s.add_argument("--order", type=int, default=None, help="1 (default) or 2")
+    s.add_argument("--maps", default=None, metavar="FOLDER", help="study files: write the run's maps (peak depth "
+                   "and speed, deposit, arrival time) into FOLDER with the DEM's CRS")
+    s.add_argument("--format", default=None, choices=["geotiff", "asc"], help="format of --maps (default geotiff "
+                   "where rasterio is installed, else asc)")
     s.add_argument("--dx", type=float, default=None, help="cell size (m)")
     s.add_argument("--t-end", type=float, default=None, help="end time (s)")
     s.set_defaults(func=_scene)
@@ -209,6 +311,18 @@ def build_parser() -> argparse.ArgumentParser:
     pl.add_argument("--out", required=True, help="folder for the PNGs")
     pl.add_argument("--threshold", type=float, default=None, help="thickness (m) for the exceedance map")
     pl.set_defaults(func=_plot)
+    ex = sub.add_parser("export", help="write per-member and ensemble maps (GeoTIFF or ESRI ASCII, with the CRS)")
+    ex.add_argument("store")
+    ex.add_argument("--to", required=True, metavar="FOLDER", help="folder for the rasters (created)")
+    ex.add_argument("--format", default="geotiff", choices=["geotiff", "asc"],
+                    help="geotiff (default; needs the geo extra) or asc (ESRI ASCII grid with a .prj)")
+    ex.add_argument("--members", default="all", choices=["all", "none"],
+                    help="write every done member's maps (default) or only the ensemble's")
+    ex.add_argument("--threshold", type=float, default=None,
+                    help="depth (m) for the exceedance maps (default: the study's deposit and peak thresholds)")
+    ex.add_argument("--quantiles", type=float, nargs="*", default=[0.05, 0.5, 0.95],
+                    help="quantiles across members to write (default 0.05 0.5 0.95)")
+    ex.set_defaults(func=_export)
     return p
 
 

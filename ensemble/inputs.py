@@ -37,12 +37,17 @@ def member_scene(study: Study, values: dict[str, float]) -> Scene:
 
 
 def _release(study: Study, terrain: Terrain) -> np.ndarray:
-    if study.scene.release is not None:
-        depth = Terrain.from_file(study.scene.release, dx=study.scene.dem_dx).z
-        if depth.shape != terrain.shape:
-            raise ValueError(f"release raster shape {depth.shape} differs from the DEM's {terrain.shape}")
-        return np.clip(depth, 0.0, None)
-    e = study.scene.release_ellipse
+    spec = study.scene
+    if spec.release is not None:
+        raster = Terrain.from_file(spec.release, dx=spec.dem_dx)
+        if raster.shape != terrain.shape:
+            raise ValueError(f"scene.release: raster shape {raster.shape} differs from the DEM's {terrain.shape}")
+        return np.where(raster.valid_mask, np.clip(raster.z, 0.0, None), 0.0)    # NODATA: nothing released
+    if spec.release_polygons is not None:
+        from .gis import release_from_polygons
+        return release_from_polygons(spec.release_polygons, terrain, spec.release_thickness,
+                                     spec.release_attribute)
+    e = spec.release_ellipse
     X, Y = np.meshgrid(terrain.x, terrain.y)
     r2 = ((X - e["x"]) / e["rx"]) ** 2 + ((Y - e["y"]) / e["ry"]) ** 2
     return e["depth"] * np.clip(1.0 - r2, 0.0, None)
@@ -53,17 +58,45 @@ def _scene(study: Study, dx, volume_scale) -> Scene:
     if src is not None:
         sc = src.scene(dx)
     else:
-        terrain = Terrain.from_file(study.scene.dem, dx=study.scene.dem_dx)
+        spec = study.scene
+        terrain = Terrain.from_file(spec.dem, dx=spec.dem_dx)
         if dx is not None and not math.isclose(dx, terrain.dx):
             raise ValueError(f"numerics.dx = {dx} differs from the DEM's cell size {terrain.dx}; resample the DEM")
-        sc = Scene(terrain, _release(study, terrain), boundary=study.scene.boundary)
+        walls = None
+        if spec.walls is not None:
+            from .gis import walls_from_vector
+            walls = walls_from_vector(spec.walls, terrain)
+        depth = _release(study, terrain)
+        if walls is not None:
+            depth = np.where(walls, 0.0, depth)     # a dam drawn across the release holds back what is above it
+        sc = Scene(terrain, depth, walls=walls, boundary=spec.boundary, outside=spec.outside)
     return _scaled(sc, volume_scale)
+
+
+def member_path(study: Study, scene: Scene):
+    """The path a DEM member's runout is measured along: scene.thalweg, or the steepest descent from the top of
+    the release, cut where it stops descending (:func:`solver.thalweg.descent_path`); None on bed-fitted terrain
+    (the x axis)."""
+    t = scene.terrain
+    if t.frame != "map":
+        return None
+    if study.scene.thalweg is not None:
+        from .gis import thalweg_from_vector
+        return thalweg_from_vector(study.scene.thalweg, t)
+    from solver.thalweg import descent_path
+    released = scene.depth > 0.0
+    j, i = np.unravel_index(np.argmax(np.where(released, t.z, -np.inf)), t.shape)
+    try:
+        return descent_path(t.z, t.x, t.y, (t.x[i], t.y[j]), valid=t.valid_mask & ~scene.walls)
+    except ValueError as exc:
+        raise ValueError(f"scene.thalweg: none given, and the steepest descent from the top of the release "
+                         f"fails ({exc}); draw one") from None
 
 
 def _scaled(sc: Scene, volume_scale: float) -> Scene:
     if volume_scale == 1.0:
         return sc
-    return Scene(sc.terrain, sc.depth * volume_scale, walls=sc.walls, boundary=sc.edges)
+    return Scene(sc.terrain, sc.depth * volume_scale, walls=sc.walls, boundary=sc.edges, outside=sc.outside)
 
 
 def warm_up_inputs(study: Study, values: dict[str, float]):
@@ -85,13 +118,14 @@ def warm_up_inputs(study: Study, values: dict[str, float]):
             if src is not None:
                 coarse = _scaled(src.scene(t.dx * k), values.get("volume_scale", 1.0))
             else:
-                z, h = t.z[::k, ::k], scene.depth[::k, ::k]
+                z = np.where(t.valid_mask, t.z, np.nan)[::k, ::k]
+                h = scene.depth[::k, ::k]
                 if min(z.shape) == 1 and min(t.shape) > 1:
                     raise ValueError("a coarse copy of a 2-D grid must stay 2-D")
                 ct = Terrain.from_dem(z, dx=t.dx * k, dy=t.dy * k, x0=float(t.x[0]) - 0.5 * t.dx,
-                                      y0=float(t.y[0]) - 0.5 * t.dy)
+                                      y0=float(t.y[0]) - 0.5 * t.dy, nodata=True)
                 walls = scene.walls[::k, ::k] if scene.walls is not None else None
-                coarse = Scene(ct, h, walls=walls, boundary=scene.edges)
+                coarse = Scene(ct, h, walls=walls, boundary=scene.edges, outside=scene.outside)
             if coarse.volume <= 0.0 or (min(coarse.terrain.shape) == 1) != (min(t.shape) == 1):
                 coarse = None
         except ValueError:

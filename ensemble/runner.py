@@ -24,11 +24,11 @@ import numpy as np
 from solver.simulation import check_gauges
 
 from . import cost, store
-from .inputs import member_scene, warm_up_inputs
+from .inputs import member_path, member_scene, warm_up_inputs
 from .params import member_hash, members, varied
 from .status import STATUS_DONE, STATUS_FAILED
 from .study import Study
-from .task import failed_member, run_member, solver_version
+from .task import failed_member, reference_footprint, run_member, solver_version
 
 COMPILING = "compiling solver kernels (first run only, cached afterwards) ..."
 COLD_AFTER = 2.0        # s: a warm-up still running after this long is compiling (loading the cache: ~0.4 s)
@@ -239,6 +239,8 @@ def run_study(study: Study, out, workers: int | None = None, scheduler: str | No
         check_gauges(study.outputs.gauges, template_scene.terrain)
     except ValueError as exc:
         raise ValueError(f"outputs.{exc}") from None
+    member_path(study, template_scene)                  # the thalweg and the reference read, before any write
+    reference_footprint(study, template_scene.terrain)
     remote = connect(scheduler) if scheduler else None      # before anything is written
     try:
         if fresh and out.exists():

@@ -270,12 +270,25 @@ def spec_bounds(spec) -> list[float]:
 # ---- the other sections
 
 
+# the [scene] fields that name files: a relative path is taken relative to the study file
+SCENE_FILES = ("dem", "release", "release_polygons", "walls", "thalweg")
+RELEASES = ("release", "release_ellipse", "release_polygons")
+DEM_ONLY = ("release_thickness", "walls", "thalweg", "corridor")
+
+
 class SceneSpec(_Strict):
     experiment: str | None = None
     dem: str | None = None
     dem_dx: float | None = Field(default=None, gt=0)
-    release: str | None = None
+    release: str | None = None               # a raster of bed-normal depth on the DEM's grid
     release_ellipse: dict | None = None      # {x, y, rx, ry, depth}: a paraboloid cap of bed-normal depth
+    release_polygons: str | None = None      # polygons (shapefile, GeoPackage, ...) with a thickness
+    release_thickness: float | None = Field(default=None, gt=0, le=1e4)   # m, normal to the bed, for every polygon
+    release_attribute: str = "thickness"     # the polygons' attribute that holds their thickness (m)
+    walls: str | None = None                 # polygons or lines (dams, barriers) that become wall cells
+    thalweg: str | None = None               # the line runout is measured along (default: steepest descent)
+    corridor: float | None = Field(default=None, gt=0)    # m either side of the thalweg that counts for runout
+    outside: Literal["outflow", "wall"] = "outflow"       # the DEM's NODATA cells: mass leaves there, or walls
     boundary: Literal["wall", "open"] = "open"
 
     @model_validator(mode="after")
@@ -284,9 +297,17 @@ class SceneSpec(_Strict):
             raise ValueError("give exactly one of scene.experiment (a built-in experiment) or scene.dem (a file)")
         if self.experiment is not None:
             scenes.get(self.experiment)          # ValueError naming the registered experiments
-        if self.dem is not None and (self.release is None) == (self.release_ellipse is None):
-            raise ValueError("a DEM scene needs exactly one of scene.release (a depth raster) or "
-                             "scene.release_ellipse")
+            given = [k for k in RELEASES + DEM_ONLY if getattr(self, k) is not None]
+            if given:
+                raise ValueError(f"scene.{given[0]} belongs to a DEM scene (scene.dem); a built-in experiment "
+                                 f"brings its own terrain and release")
+        given = [k for k in RELEASES if getattr(self, k) is not None]
+        if self.dem is not None and len(given) != 1:
+            raise ValueError("a DEM scene needs exactly one of scene.release (a depth raster), "
+                             "scene.release_ellipse or scene.release_polygons (polygons with a thickness)"
+                             + (f"; got {', '.join(given)}" if given else ""))
+        if self.release_thickness is not None and self.release_polygons is None:
+            raise ValueError("scene.release_thickness is the thickness of scene.release_polygons; give those too")
         if self.release_ellipse is not None:
             need = {"x", "y", "rx", "ry", "depth"}
             if set(self.release_ellipse) != need:
@@ -308,6 +329,15 @@ class Outputs(_Strict):
     maps: list[Literal["thickness", "max_depth", "max_speed", "arrival_time", "lambda_at_rest"]] = ["thickness"]
     gauges: list[tuple[float, float]] = []
     gauge_dt: float = Field(default=0.1, gt=0)
+    threshold: float | None = Field(default=None, gt=0)
+    # peak depth (m) above which a cell counts as reached: runout along the thalweg, affected area, scores
+    peak_threshold: float | None = Field(default=None, gt=0)
+
+
+class Score(_Strict):
+    """A reference footprint to score every member against: a map on the DEM's grid (observed extent, or a peer
+    model's peak thickness), affected where it exceeds ``threshold`` (default: outputs.peak_threshold)."""
+    reference: str
     threshold: float | None = Field(default=None, gt=0)
 
 

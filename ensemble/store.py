@@ -115,6 +115,26 @@ def constant_parameters(study, scene) -> dict[str, float]:
     return out
 
 
+def grid_coords(t) -> dict:
+    """The map grid as CF coordinates: x, y, the bed elevation (NaN on NODATA) and, where the terrain has a CRS,
+    a ``crs`` grid-mapping variable with ``crs_wkt`` and GDAL's ``spatial_ref`` (what rioxarray and GDAL read)."""
+    mapped = t.frame == "map"
+    coords = {
+        "x": ("x", t.x, dict(units="m", axis="X", long_name="x coordinate of cell centres" +
+                             ("" if mapped else " along the bed"),
+                             **({"standard_name": "projection_x_coordinate"} if t.crs else {}))),
+        "y": ("y", t.y, dict(units="m", axis="Y", long_name="y coordinate of cell centres",
+                             **({"standard_name": "projection_y_coordinate"} if t.crs else {}))),
+        "elevation": (("y", "x"), np.where(t.valid_mask, t.z, np.nan).astype(np.float32),
+                      dict(units="m", long_name="bed elevation (NaN: NODATA)")),
+    }
+    if t.crs:
+        coords["crs"] = ((), np.int32(0), dict(crs_wkt=t.crs, spatial_ref=t.crs,
+                                               long_name="coordinate reference system of x and y"))
+        coords["elevation"][2]["grid_mapping"] = "crs"
+    return coords
+
+
 def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
     """Write the template: coordinates, fill values and metadata; no member data."""
     n = table["_n"]
@@ -135,15 +155,12 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
     data["member_hash"] = ("member", da.from_array(hashes, chunks=-1),
                            dict(long_name="content hash of parameters, numerics and solver version"))
     ny, nx = t.shape
-    if study.outputs.maps:
-        coords["x"] = ("x", t.x, dict(units="m", long_name="x coordinate of cell centres (along the bed "
-                                      "for bed-fitted terrain)", axis="X"))
-        coords["y"] = ("y", t.y, dict(units="m", long_name="y coordinate of cell centres", axis="Y"))
-        coords["elevation"] = (("y", "x"), t.z.astype(np.float32), dict(units="m", long_name="bed elevation"))
+    grid = grid_coords(t) if study.outputs.maps else {}
+    coords.update(grid)
     for name in study.outputs.maps:
         units, long_name = MAP_ATTRS[name]
         data[name] = (("member", "y", "x"), da.full((n, ny, nx), np.nan, dtype="f4", chunks=-1),
-                      dict(units=units, long_name=long_name))
+                      dict(units=units, long_name=long_name, **({"grid_mapping": "crs"} if "crs" in grid else {})))
     if study.outputs.gauges:
         tg = gauge_times(study)
         g = np.asarray(study.outputs.gauges, float)
@@ -172,6 +189,7 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
         numerics=json.dumps(study.numerics.model_dump()), fixed_parameters=json.dumps(fixed(study)),
         constant_parameters=json.dumps(constant_parameters(study, scene)),
         deposit_threshold_m=study.outputs.threshold or "1e-3 of the deepest release",
+        peak_threshold_m=study.outputs.peak_threshold or study.outputs.threshold or "1e-3 of the deepest release",
         scene=json.dumps(study.scene.model_dump()))
     enc = {v: {"chunks": (1,) + ds[v].shape[1:]} for v in ds.data_vars if ds[v].ndim > 1}
     # scalars in blocks of SCALAR_BLOCK members: a per-member write rewrites one small block (the driver is the

@@ -33,8 +33,8 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 from solver import Dilatancy, Material, PorePressure
 
 from . import scenes
-from .schema import (PARAMETERS, Choice, Design, Numerics, Outputs, ParamSpec, SceneSpec, _Strict, fixed_value,
-                     spec_bounds)
+from .schema import (PARAMETERS, SCENE_FILES, Choice, Design, Numerics, Outputs, ParamSpec, SceneSpec, Score,
+                     _Strict, fixed_value, spec_bounds)
 
 # the [material] and [pore_pressure] keys a study file may set: the solver's own fields (``initial``, an array,
 # has no place in a TOML file)
@@ -52,6 +52,7 @@ class Study(_Strict):
     dilatancy: dict[str, float] | None = None
     numerics: Numerics = Numerics()
     outputs: Outputs = Outputs()
+    score: Score | None = None
     parameters: dict[str, ParamSpec] = {}
     design: Design = Design()
     source_path: str | None = None
@@ -251,6 +252,19 @@ def _format(err: ValidationError, path: str, data: dict | None = None) -> str:
     return "\n".join(lines)
 
 
+def _relative_to(data: dict, folder: Path) -> None:
+    """Take the relative file paths of [scene] and [score] relative to ``folder`` (the study file's), so that a
+    study runs the same from any working directory."""
+    for section, keys in (("scene", SCENE_FILES), ("score", ("reference",))):
+        part = data.get(section)
+        if not isinstance(part, dict):
+            continue
+        for k in keys:
+            v = part.get(k)
+            if isinstance(v, str) and v and not Path(v).expanduser().is_absolute():
+                part[k] = str(folder / v)
+
+
 def load_study(path) -> Study:
     """Read and validate a study file; raises ValueError with one line per problem.
 
@@ -266,6 +280,7 @@ def load_study(path) -> Study:
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{path}: not valid TOML: {exc}") from None
     data["source_path"] = str(path.resolve())
+    _relative_to(data, path.resolve().parent)
     try:
         study = Study.model_validate(data)
     except ValidationError as err:

@@ -16,10 +16,11 @@ import xarray as xr
 import solver
 from solver import simulate
 from solver._provenance import source_digest
-from solver.deposit import deposit_summary
+from solver.deposit import deposit_summary, path_summary
+from solver.skill import scores
 from solver.hydrograph import run_summary
 
-from .inputs import build_member_inputs
+from .inputs import build_member_inputs, member_path
 from .schema import PARAMETERS
 from .status import STATUS_DONE, STATUS_FAILED
 from .study import Study
@@ -27,8 +28,19 @@ from .study import Study
 STOP_CODES = {"t_end": 0, "at_rest": 1, "kinetic_energy": 2, "no_mass": 3, "max_steps": 4, "deposited": 5}
 
 SCALARS = {
-    "runout": ("m", "distal limit of the deposit along x", "f8"),
-    "travel_angle": ("degree", "angle of the line from the release centroid to the distal deposit limit", "f8"),
+    "runout": ("m", "distal limit of the deposit: along x on bed-fitted terrain, along the thalweg from its first "
+               "vertex on a DEM", "f8"),
+    "travel_angle": ("degree", "angle of the line from the release (its centroid on bed-fitted terrain, its top on "
+                     "a DEM) to the distal deposit limit", "f8"),
+    "runout_peak": ("m", "runout of the flow: the farthest cell whose peak depth exceeded the peak threshold, along "
+                    "x or the thalweg (AvaFrame's AIMEC runout)", "f8"),
+    "travel_angle_peak": ("degree", "angle of the line from the release to runout_peak", "f8"),
+    "affected_area": ("m2", "map area of the cells whose peak depth exceeded the peak threshold", "f8"),
+    "csi": ("1", "critical success index TP / (TP + FP + FN) of the affected area against score.reference (NaN: "
+            "no reference)", "f8"),
+    "hss": ("1", "Heidke skill score of the affected area against score.reference", "f8"),
+    "tpr": ("1", "true positive rate TP / (TP + FN) of the affected area against score.reference", "f8"),
+    "fpr": ("1", "false positive rate FP / (FP + TN) of the affected area against score.reference", "f8"),
     "stop_time": ("s", "time at which the run ended", "f8"),
     "stop_rule": ("1", "rule that ended the run", "i1"),
     "deposition_time": ("s", "time the deposit took its final footprint (NaN: not formed by the end)", "f8"),
@@ -84,6 +96,9 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         vol0 = scene.depth * t.cell_area
         release_x = float((vol0.sum(axis=0) * t.x).sum() / vol0.sum())
         s = deposit_summary(r, t, threshold, origin_x=release_x)
+        peak_threshold = study.outputs.peak_threshold or threshold
+        along = path_summary(r, scene, threshold, peak_threshold, member_path(study, scene), study.scene.corridor)
+        skill = member_scores(study, scene, r.max_depth > peak_threshold)
         if not np.all(np.isfinite(r.depth)):
             raise FloatingPointError("non-finite depth in the result")
     except Exception as exc:  # a failed member is data, not a lost exception
@@ -92,7 +107,7 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
             reason += " | " + traceback.format_exc(limit=3).replace("\n", " ")
         return failed_member(index, member_hash, reason, time.perf_counter() - t0)
     wall = time.perf_counter() - t0
-    vals = dict(runout=s["runout"], travel_angle=s["travel_angle"], stop_time=r.time,
+    vals = dict(**along, **skill, stop_time=r.time,
                 deposition_time=r.deposition_time, rest_time=r.rest_time, moving_fraction=r.moving_fraction,
                 stop_rule=STOP_CODES[r.stop_reason], deposit_found=int(bool(np.any(r.depth > threshold))),
                 deposit_area=s["area"], volume=s["volume"],
@@ -129,6 +144,34 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
     ds.attrs["reason"] = ""
     ds.attrs["task_wall_time"] = wall
     return ds
+
+
+_REFERENCES: dict = {}
+
+
+def reference_footprint(study: Study, terrain) -> np.ndarray | None:
+    """The footprint of score.reference on the member's grid (read once per process), or None."""
+    if study.score is None:
+        return None
+    from .gis import reference_footprint as read
+    threshold = study.score.threshold or study.outputs.peak_threshold or study.outputs.threshold
+    if threshold is None:
+        raise ValueError("score.threshold: give the reference map's threshold (or outputs.peak_threshold)")
+    key = (study.score.reference, threshold, terrain.shape, float(terrain.x[0]), float(terrain.y[0]))
+    if key not in _REFERENCES:
+        _REFERENCES.clear()
+        _REFERENCES[key] = read(study.score.reference, terrain, threshold)
+    return _REFERENCES[key]
+
+
+def member_scores(study: Study, scene, affected: np.ndarray) -> dict:
+    """csi, hss, tpr, fpr of a member's affected cells against the study's reference footprint (map-area
+    weights; NODATA cells left out); NaN without a reference."""
+    ref = reference_footprint(study, scene.terrain)
+    if ref is None:
+        return dict(csi=math.nan, hss=math.nan, tpr=math.nan, fpr=math.nan)
+    sc = scores(affected, ref, valid=scene.terrain.valid_mask)
+    return {k: sc[k] for k in ("csi", "hss", "tpr", "fpr")}
 
 
 def _finite_mean(a: np.ndarray) -> float:

@@ -54,3 +54,61 @@ def front_position(depth, terrain, threshold: float) -> float:
     """Largest x of a cell deeper than ``threshold`` (NaN if none)."""
     cols = np.flatnonzero((depth > threshold).any(axis=0))
     return float(terrain.x[cols[-1]] + 0.5 * terrain.dx) if cols.size else math.nan
+
+
+def path_summary(result, scene, threshold: float, peak_threshold: float, path=None,
+                 corridor: float | None = None) -> dict:
+    """Runout, travel angle and affected area measured along the flow path, on DEMs and flumes alike.
+
+    On a DEM (map frame) lengths are horizontal distances ``s`` along ``path`` (a :class:`solver.thalweg.Path`,
+    from its first vertex, AvaFrame's AIMEC convention: cells within ``corridor`` m of the path projected onto it,
+    :func:`solver.thalweg.runout_along_path`), and travel angles run from the top of the release (its highest
+    cell) to the runout point on the path.  On bed-fitted terrain the path is the x axis: ``s`` is x, and the
+    travel angle runs from the release centroid, as :func:`deposit_summary` measures it.
+
+    Returns ``runout`` / ``travel_angle`` of the final deposit (thicker than ``threshold``), ``runout_peak`` /
+    ``travel_angle_peak`` of the cells the flow reached (peak depth above ``peak_threshold``, AIMEC's runout), and
+    ``affected_area`` (m^2 of map, the cells whose peak depth exceeds ``peak_threshold``).  NaN where nothing
+    exceeds; the peak values need ``result.max_depth`` (tracked maxima).
+    """
+    from .thalweg import release_top, runout_along_path, travel_angle
+
+    t = scene.terrain
+    peak = result.max_depth if result.max_depth is not None else np.full(t.shape, np.nan)
+    valid = t.valid_mask
+    if t.frame == "map":
+        if path is None:
+            raise ValueError("path: a DEM's runout is measured along a path; give one (solver.thalweg.Path)")
+        z_top, s_top, _, _ = release_top(scene.depth, t.z, t.x, t.y, path)
+        out = {}
+        for key, field, thr in (("", result.depth, threshold), ("_peak", peak, peak_threshold)):
+            r = runout_along_path(field, t.x, t.y, path, thr, corridor, valid)
+            if math.isfinite(r["runout_s"]):
+                j, i = t.cell_index(r["runout_x"], r["runout_y"])
+                angle = travel_angle(z_top, s_top, float(t.z[j, i]), r["runout_s"])
+            else:
+                angle = math.nan
+            out["runout" + key] = r["runout_s"]
+            out["travel_angle" + key] = angle
+            if key:
+                out["affected_area"] = r["affected_area"]
+        return out
+    vol0 = scene.depth * t.cell_area
+    x0 = float((vol0.sum(axis=0) * t.x).sum() / vol0.sum()) if vol0.sum() > 0 else math.nan
+    i0 = int(np.argmin(np.abs(t.x - x0))) if math.isfinite(x0) else 0
+    out = {}
+    for key, field, thr in (("", result.depth, threshold), ("_peak", peak, peak_threshold)):
+        hit = (field > thr) & valid
+        cols = np.flatnonzero(hit.any(axis=0))
+        if not cols.size or not math.isfinite(x0):
+            out["runout" + key], out["travel_angle" + key] = math.nan, math.nan
+        else:
+            i = cols[-1]
+            j = int(np.flatnonzero(hit[:, i])[0])
+            drop = t.z[j, i0] - t.z[j, i]
+            run = t.horizontal[j, i] - t.horizontal[j, i0]
+            out["runout" + key] = float(t.x[i] + 0.5 * t.dx)
+            out["travel_angle" + key] = float(math.degrees(math.atan2(drop, run))) if run > 0 else math.nan
+        if key:
+            out["affected_area"] = float(np.count_nonzero((peak > thr) & valid) * t.dx * t.dy)
+    return out

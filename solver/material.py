@@ -7,6 +7,7 @@ import numbers
 from dataclasses import dataclass, field, fields
 
 EARTH_PRESSURE_MODES = ("switching", "active", "passive", "isotropic")
+RHEOLOGIES = ("mixture", "coulomb", "voellmy")
 
 
 def _check_range(name: str, value: float, lo: float, hi: float, lo_open=False, hi_open=False) -> float:
@@ -107,6 +108,17 @@ class Material:
     0.001-0.004; Clough & Duncan 1991); the smaller active strain is not modelled separately.  ``k_strain = 0`` is
     the paper's instantaneous switch, under which k jumps by a factor k_pass / k_act (5 for sand) with every sign
     change of div v, and a deposit held on a slope by its passive pressure creeps (``docs/deposition.md``).
+
+    ``rheology`` chooses the momentum equations:
+
+    * ``"mixture"`` (default): the debris-flow equations of Iverson & Denlinger (2001), basal friction phi_bed,
+      internal friction phi_int (lateral stress k_ap and transverse shear); requires phi_bed <= phi_int.
+    * ``"coulomb"``: the plain Savage-Hutter avalanche with isotropic stress (k = 1, no internal friction terms):
+      basal stress ``(1 - lambda) sigma_n tan(phi_bed)``, what avalanche codes call Coulomb friction with
+      ``mu = tan(phi_bed)``.  ``phi_int``, ``earth_pressure`` and ``k_strain`` do not apply.
+    * ``"voellmy"``: the same plus the turbulent resistance of Voellmy (1955), the practitioners' standard (RAMMS,
+      r.avaflow, AvaFrame's samosAT family): basal shear ``mu sigma_n + rho g |v|^2 / xi`` with ``xi`` the turbulence
+      coefficient (m/s^2; 400-4000 for snow avalanches, smaller is rougher).
     """
 
     phi_bed: float = param(29.0, "degree", 0.0, 89.0, "basal friction angle")
@@ -122,22 +134,47 @@ class Material:
                             "at rest (0: the paper's instantaneous switch by the sign of div v)")
     grain_diameter: float = param(0.0, "m", 0.0, 10.0, "representative grain diameter: films thinner than it "
                                   "neither count as moving nor hold a run open (0: every wet cell counts)")
+    rheology: str = choice("mixture", RHEOLOGIES, "momentum equations: 'mixture' (the debris-flow equations, "
+                           "internal friction phi_int), 'coulomb' (isotropic Savage-Hutter, mu = tan(phi_bed)) or "
+                           "'voellmy' (coulomb plus turbulent resistance rho g v^2 / xi)")
+    xi: float = param(4000.0, "m s-2", 1.0, 1e6, "Voellmy turbulence coefficient: turbulent basal resistance "
+                      "rho g v^2 / xi (rheology 'voellmy' only)")
 
     def __post_init__(self):
         check_parameters(self)
-        if self.phi_bed > self.phi_int:
+        if self.rheology == "mixture" and self.phi_bed > self.phi_int:
             raise ValueError(f"phi_bed must not exceed phi_int (the lateral stress coefficient is undefined "
                              f"otherwise), got phi_bed = {self.phi_bed} > phi_int = {self.phi_int} degrees")
         if self.earth_pressure not in EARTH_PRESSURE_MODES:
             raise ValueError(f"earth_pressure must be one of {EARTH_PRESSURE_MODES}, got {self.earth_pressure!r}")
+        if self.rheology != "mixture" and self.earth_pressure not in ("switching", "isotropic"):
+            raise ValueError(f"earth_pressure = {self.earth_pressure!r} needs rheology = 'mixture'; the "
+                             f"{self.rheology!r} rheology has isotropic stress (k = 1)")
         if self.rho_f > self.rho:
             raise ValueError(f"rho_f must not exceed the mixture density rho = {self.rho}, got {self.rho_f}")
 
     @property
+    def internal_friction(self) -> bool:
+        """Whether the internal friction terms act (lateral stress k_ap and transverse shear): the mixture only."""
+        return self.rheology == "mixture"
+
+    @property
+    def stress_mode(self) -> str:
+        """The earth-pressure mode the kernels use: ``earth_pressure``, or isotropic without internal friction."""
+        return self.earth_pressure if self.internal_friction else "isotropic"
+
+    @property
     def k_act_pass(self) -> tuple[float, float]:
-        """(k_act, k_pass) of Iverson & Denlinger (2001, eq. 7), from :func:`solver.riemann.earth_pressure`."""
+        """(k_act, k_pass) of Iverson & Denlinger (2001, eq. 7), from :func:`solver.riemann.earth_pressure`;
+        (1, 1) without internal friction."""
+        if not self.internal_friction:
+            return 1.0, 1.0
         from .riemann import earth_pressure
         return earth_pressure(math.radians(self.phi_int), math.radians(self.phi_bed))
+
+    def turbulence(self, g: float) -> float:
+        """``g / xi`` (dimensionless; :func:`solver.sources.turbulent_drag`) of a Voellmy material, 0 otherwise."""
+        return g / self.xi if self.rheology == "voellmy" else 0.0
 
     @property
     def lambda_hydrostatic(self) -> float:

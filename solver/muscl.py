@@ -31,7 +31,7 @@ from .faces import face_flux
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
-                      wave_coefficient)
+                      turbulent_drag, wave_coefficient)
 from .state import (CXX, CYY, DIST, FC, FH, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, MODE_ACTIVE,
                     MODE_PASSIVE, MODE_SWITCHING, NFLUX, PBAND, PSIG, PSTRESS, PU, PV, ST_CHANGED, ST_CLIPPED, ST_HMIN,
                     ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL)
@@ -209,8 +209,8 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
 
 
 @njit(parallel=True, **_JIT)
-def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, h_dry, h_tol,
-           h_film, sources, do_y, curvature, transverse, tracer, c_fac, j0, j1, i0, i1, stats):
+def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, turb, h_dry,
+           h_tol, h_film, sources, do_y, curvature, transverse, tracer, c_fac, j0, j1, i0, i1, stats):
     r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
 
     ``a = 0, qs = q0`` without sources is Heun's first stage; ``a = 1/2, qs = q0 + dt L(q0)`` with sources
@@ -315,7 +315,8 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
                 if curvature:
                     load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], mx / h, my / h)
                 res = basal_coulomb(lm, load, h, tanphi)
-                mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, h) if visc > 0.0 else 0.0)
+                mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, h) if visc > 0.0 else 0.0,
+                                          turbulent_drag(turb, h) if turb > 0.0 else 0.0)
             if h > h_dry:
                 sig = P[j, PSIG, i]
                 if i + 1 < nx:

@@ -4,8 +4,9 @@ It exists for two reasons: the tests hold the numba kernels equal to it on rando
 P5), and the throughput benchmark times it as the plain-NumPy baseline of the same scheme.  It is written from
 ``physics.md`` independently of the kernels (it shares no code with them beyond the index names of
 :mod:`solver.state`) and covers the whole grid (no active box): walls, open edges, the static hold, curvature,
-transverse shear, viscous resistance, the λ tracer and k relaxing with strain; :func:`step` is the first-order
-step of :mod:`solver.row_sweep`, :func:`step_muscl` the second-order step of :mod:`solver.muscl`.
+transverse shear, viscous and turbulent (Voellmy) resistance, the λ tracer and k relaxing with strain;
+:func:`step` is the first-order step of :mod:`solver.row_sweep`, :func:`step_muscl` the second-order step of
+:mod:`solver.muscl`.
 """
 
 from __future__ import annotations
@@ -243,7 +244,7 @@ def _balance(F, G, kg, hs, fx, fy, do_y):
 
 
 def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature,
-             transverse, do_y, F, G):
+             transverse, do_y, F, G, turb=0.0):
     """Gravity along the bed, then transverse shear (gradients of the state ``qs``), basal Coulomb friction with
     the centripetal load as one impulse that never reverses the flow, the pore-fluid drag implicitly, and last
     no momentum into the faces that carry no mass (``F[4]``, ``G[4]`` of the fluxes)."""
@@ -283,7 +284,8 @@ def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int
     if curvature:
         load = load + np.maximum(0.0, aux[CXX] * (mx / hs) ** 2 + aux[CYY] * (my / hs) ** 2)
     res = (1.0 - lam) * load * h * tanphi
-    mnew = (m - dt * res) / (1.0 + dt * visc / hs ** 2)
+    m_c = m - dt * res
+    mnew = m_c / (1.0 + dt * (visc + turb * np.maximum(m_c, 0.0)) / hs ** 2)
     with np.errstate(invalid="ignore", divide="ignore"):
         r = np.where((m > 0.0) & (mnew > 0.0), mnew / np.where(m > 0.0, m, 1.0), 0.0)
     mx = np.where(wet & (m > 0.0), mx * r, 0.0)
@@ -331,12 +333,13 @@ def _updated(q, wall, h, mx, my, hl, tracer):
 
 def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc, h_dry, open_x, open_y,
          cfl=None, dt=None, curvature=True, transverse=True, tracer=False, kap_prev=None, strain_k=0.0,
-         dt_prev=0.0, h_tol=0.0, details=False):
+         dt_prev=0.0, h_tol=0.0, details=False, turb=0.0):
     """One first-order fractional step.  Give ``dt``, or ``cfl`` to choose it; returns ``(q_new, dt)``, or
     with ``details`` ``(q_new, dt, rate, k_ap)``.
 
     ``material_k`` is the pair (k_act, k_pass); ``tracer``: advect h lambda (``q[HL]``); ``kap_prev``,
-    ``strain_k``, ``dt_prev``: k relaxing with strain from the previous step's k.
+    ``strain_k``, ``dt_prev``: k relaxing with strain from the previous step's k; ``turb = g / xi``: the Voellmy
+    turbulent resistance (0: none).
     """
     ny = q.shape[1]
     wall = np.asarray(wall, bool)
@@ -355,7 +358,7 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
     dh, dmx, dmy, dl = _balance(F, G, kg, q[H], fx, fy, do_y)
     h, hl = _clip(q[H] - c * dh, q[HL] - c * dl, h_tol)
     mx, my = _sources(h, q[HU] - c * dmx, q[HV] - c * dmy, dt, q, kap, lam, aux, fx, fy, wall, tanphi,
-                      sin_phi_int, visc, h_dry, curvature, transverse, do_y, F, G)
+                      sin_phi_int, visc, h_dry, curvature, transverse, do_y, F, G, turb)
     mx, my = _speed_limit(h, mx, my, _signal(q, aux, h_dry, max(1.0, material_k[1])), aux, dt, do_y, h_dry)
     qn = _updated(q, wall, h, mx, my, hl, tracer)
     return (qn, dt, rate, kap) if details else (qn, dt)
@@ -363,7 +366,7 @@ def step(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc,
 
 def step_muscl(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int, visc, h_dry, open_x, open_y,
                cfl=None, dt=None, curvature=True, transverse=True, tracer=False, kap_prev=None, strain_k=0.0,
-               dt_prev=0.0, h_tol=0.0):
+               dt_prev=0.0, h_tol=0.0, turb=0.0):
     """One second-order step: MUSCL-minmod face states, Heun's two stages (the faces held at the start of the
     step stay held in the second), the sources after the second stage with the gradients of the first-stage
     state.  Arguments as :func:`step`; returns ``(q_new, dt, rate)``."""
@@ -397,7 +400,7 @@ def step_muscl(q, aux, fx, fy, wall, lam, material_k, mode, tanphi, sin_phi_int,
     h, hl = _clip(0.5 * q[H] + 0.5 * (qs[H] - c * dh), 0.5 * q[HL] + 0.5 * (qs[HL] - c * dl), h_tol)
     mx, my = _sources(h, 0.5 * q[HU] + 0.5 * (qs[HU] - c * dmx), 0.5 * q[HV] + 0.5 * (qs[HV] - c * dmy), dt, qs,
                       kap2, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature, transverse, do_y,
-                      F2, G2)
+                      F2, G2, turb)
     mx, my = _speed_limit(h, mx, my, _signal(qs, aux, h_dry, c_fac), aux, dt, do_y, h_dry, own=sig0)
     qn = _updated(q, wall, h, mx, my, hl, tracer)
     return qn, dt, rate

@@ -43,7 +43,7 @@ from .riemann import hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
-                      wave_coefficient)
+                      turbulent_drag, wave_coefficient)
 from .state import (CXX, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
                     MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NSTAT, ST_CHANGED, ST_CLIPPED, ST_HMIN,
                     ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL, ST_OUT, ST_RATE_X)
@@ -328,8 +328,8 @@ def _y_faces(R, K, St, t, ny, jf, la, mt, open_lo, open_hi, tanphi, h_dry, G, g)
 
 
 @njit(**_JIT)
-def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tanphi, sin_phi_int, visc, h_dry,
-                h_tol, do_y, curvature, transverse, tracer, O):
+def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tanphi, sin_phi_int, visc, turb,
+                h_dry, h_tol, do_y, curvature, transverse, tracer, O):
     """First-order update of the box cells of one row: the flux balance, then the sources of
     :mod:`solver.sources`, into ``O`` rows 0-3 (h, hu, hv, h lambda) and the clipped volume into row 4.
     Written with selects: a wall keeps its state, a dry cell loses its momentum.  ``gS``/``gN``: offsets in G
@@ -413,7 +413,8 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
         if curvature:
             load = centripetal_load(load, St[_u(sb + S_CXX * W + c)], St[_u(sb + S_CYY * W + c)], mx / hh, my / hh)
         res = basal_coulomb(lm, load, h, tanphi)
-        mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, hh) if visc > 0.0 else 0.0)
+        mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, hh) if visc > 0.0 else 0.0,
+                                  turbulent_drag(turb, hh) if turb > 0.0 else 0.0)
         # no faster than any wave could have brought it (solver.sources.speed_limit)
         sig = max(R[_u(r0 + R_SIG * W + c)], max(R[_u(r0 + R_SIG * W + e)], R[_u(r0 + R_SIG * W + w)]))
         if do_y:
@@ -492,8 +493,8 @@ def _keep_y(G, g, la, mt, ca, jf, mfy):
 
 @njit(**_JIT)
 def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k_pass, mode, tanphi, sin_phi_int,
-                visc, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse,
-                tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx, mfy):
+                visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature,
+                transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx, mfy):
     """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row)."""
     ny, nx = q.shape[1], q.shape[2]
     la = ca - t * TW + 2
@@ -541,7 +542,7 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
             for n in range(mt + 1):         # local face la - 1 + n is grid x face ca + n
                 mfx[j, _u(ca + n)] = Y[_u(FH * W + la - 1 + n)]
         _update_row(R, K, St, Y, G, gS, gN, (j - 1) % 4, sC, (j + 1) % 4, kC, sb, _srow(t, ny, j + 1), la, mt, dt,
-                    tanphi, sin_phi_int, visc, h_dry, h_tol, do_y, curvature, transverse, tracer, O)
+                    tanphi, sin_phi_int, visc, turb, h_dry, h_tol, do_y, curvature, transverse, tracer, O)
         _row_stats(O, R, sC, St, sb, la, mt, ca, h_film, st)
         out = 0.0
         if x_lo:
@@ -562,7 +563,8 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
 
 
 @njit(parallel=True, **_JIT)
-def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, h_dry, h_tol, h_film,
+def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, turb, h_dry, h_tol,
+              h_film,
               open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse, tracer, strain_k, dt_prev,
               dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y, keep_mass_flux, mfx, mfy):
     """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
@@ -588,7 +590,7 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
         jb = min(j1, ja + per)
         if ja < jb:
             _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, cb - ca, ja, jb, ch == 0, k_act, k_pass, mode, tanphi,
-                        sin_phi_int, visc, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
+                        sin_phi_int, visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
                         curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx,
                         mfy)
     _reduce_strips(stats_t, rate_y_t, t0, t0 + nt, j0, j1, do_y, stats, rate_y)

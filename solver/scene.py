@@ -10,6 +10,7 @@ from .terrain import Terrain
 
 EDGES = ("x_lo", "x_hi", "y_lo", "y_hi")
 EDGE_KINDS = ("wall", "open")
+OUTSIDE_KINDS = ("outflow", "wall")
 # the range of a physical release: nothing on Earth flows 10 km deep or faster than 1 km/s, and a release thinner
 # than a nanometre is below what the dry threshold (1e-6 of the deepest release) can resolve in double precision
 MAX_DEPTH = 1e4         # m
@@ -30,6 +31,9 @@ class Scene:
     boundary : ``"wall"`` or ``"open"`` for every domain edge, or a dict with keys ``x_lo, x_hi, y_lo, y_hi``.
         An open edge lets mass leave (it is counted in ``mass_outflow``) and never lets any in.
     velocity : optional initial bed-parallel velocity ``(u, v)`` (m/s), scalars or (ny, nx) arrays, at most 1e3 m/s.
+    outside : what the terrain's NODATA cells (``terrain.valid`` False) are: ``"outflow"`` (default, as in
+        AvaFrame: mass that enters one leaves the domain and is counted in ``mass_outflow``) or ``"wall"``.
+        ``sinks`` is the resulting mask of outflow cells.
     """
 
     terrain: Terrain
@@ -37,7 +41,9 @@ class Scene:
     walls: np.ndarray | None = None
     boundary: str | dict = "wall"
     velocity: tuple | None = None
+    outside: str = "outflow"
     edges: dict = field(init=False, repr=False)
+    sinks: np.ndarray | None = field(init=False, repr=False, default=None)
 
     def __post_init__(self):
         shape = self.terrain.shape
@@ -66,9 +72,22 @@ class Scene:
             if walls.shape != shape:
                 raise ValueError(f"walls must have the terrain's shape (ny, nx) = {shape}, got {walls.shape}")
             walls = walls.astype(bool)
+        if self.outside not in OUTSIDE_KINDS:
+            raise ValueError(f"outside must be one of {OUTSIDE_KINDS}, got {self.outside!r}")
+        sinks = None
+        if self.terrain.valid is not None:
+            nodata = ~self.terrain.valid
+            if np.any(depth[nodata] > 0.0):
+                raise ValueError(f"depth must be 0 on the DEM's NODATA cells; the release puts material on "
+                                 f"{int(np.count_nonzero(depth[nodata] > 0.0))} of them")
+            if self.outside == "wall":
+                walls = walls | nodata
+            elif np.any(nodata & ~walls):
+                sinks = nodata & ~walls
         if np.any(depth[walls] > 0.0):
             raise ValueError("depth must be 0 inside wall cells; the release overlaps the walls mask")
         object.__setattr__(self, "walls", walls)
+        object.__setattr__(self, "sinks", sinks)
 
         if isinstance(self.boundary, str):
             edges = {e: self.boundary for e in EDGES}

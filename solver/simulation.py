@@ -83,6 +83,35 @@ class Result:
             self.mass_initial
 
 
+class Drain:
+    """The scene's outflow cells (NODATA outside the valid area of a DEM, :attr:`Scene.sinks`): whatever mass a step
+    moves into one leaves the domain, as through an open edge.  Only the sinks beside a cell that is neither a sink
+    nor a wall can receive mass, so only those are looked at."""
+
+    def __init__(self, scene: Scene, area: np.ndarray):
+        self.cells = None
+        if scene.sinks is not None:
+            sinks = scene.sinks
+            inside = ~sinks & ~scene.walls
+            near = np.zeros_like(sinks)
+            near[1:] |= inside[:-1]
+            near[:-1] |= inside[1:]
+            near[:, 1:] |= inside[:, :-1]
+            near[:, :-1] |= inside[:, 1:]
+            self.cells = np.nonzero(sinks & near)
+            self.area = area[self.cells]
+
+    def absorb(self, q: np.ndarray) -> float:
+        """Empty the rim sinks of ``q``; returns the volume they held."""
+        if self.cells is None:
+            return 0.0
+        h = q[H][self.cells]
+        if not np.any(h > 0.0):
+            return 0.0
+        q[:, self.cells[0], self.cells[1]] = 0.0
+        return float(np.dot(h, self.area))
+
+
 def _check(name, value, lo, hi, lo_open=True, hi_open=False):
     ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and (value < hi if hi_open else
                                                                                 value <= hi)
@@ -114,7 +143,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
              rest_duration: float = 0.5, max_steps: int = 50_000_000,
              pore_pressure: PorePressure | Dilatancy | None = None, deposit_threshold: float | None = None,
              deposit_ke_fraction: float = 1e-3, deposit_window: float | None = None,
-             max_wall_time: float | None = None) -> Result:
+             max_wall_time: float | None = None, progress=None) -> Result:
     """Run one debris-flow simulation from release (t = 0) to ``t_end`` or until the mass stops.
 
     Parameters
@@ -148,6 +177,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         the footprint's limits unchanged to the cell for ``deposit_window`` s; default 50 cell crossings of the
         release's gravity wave, ``50 dx / sqrt(g_z h0_max)``.  See ``docs/deposition.md``.
     max_wall_time : wall-clock seconds after which the run ends with ``stop_reason = "wall_time"`` (None: no limit).
+    progress : called as ``progress(t)`` after every step (a progress bar over simulated time; None: nothing).
     """
     t_end = float(t_end)
     _check("t_end", t_end, 0.0, math.inf, hi_open=True)
@@ -200,6 +230,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     last_moving = 0.0
     moving_now = True
 
+    drain = Drain(scene, area)
+
     def footprint():
         """Index limits of the cells thicker than the deposit threshold (None: none are)."""
         j0, j1, i0, i1 = box
@@ -234,8 +266,11 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
             if math.isfinite(target) and abs(t_new - target) <= 1e-12 * max(1.0, target):
                 t_new = target
         pore.after_step(state, setup, t, t_new, box, stepper)
+        outflow += drain.absorb(q)
         t = t_new
         steps += 1
+        if progress is not None:
+            progress(t)
         for rec in recorders:
             rec.record(q, t, box)
         snapshots.record(q, t, box)

@@ -22,9 +22,10 @@ Sources (sec. 4), applied after the conservative update as one fractional step
     faces that carry no mass, :func:`no_penetration`; then :func:`basal_coulomb`
     ``(1-lambda) (g_z + a_n) h tan(phi_bed)`` with the centripetal load
     :func:`centripetal_load` ``a_n = max(0, C_xx u^2 + C_yy v^2)`` and the pore-fluid drag
-    :func:`pore_fluid_drag` ``2 v_f mu |v| / (rho h)``, brought together by :func:`stopping_impulse`.
+    :func:`pore_fluid_drag` ``2 v_f mu |v| / (rho h)`` and, for a Voellmy material, the turbulent resistance
+    :func:`turbulent_drag` ``g |v|^2 / xi``, brought together by :func:`stopping_impulse`.
 
-A term a scene does not need is not called: the loops test ``curvature``, ``transverse``, ``visc > 0`` (a
+A term a scene does not need is not called: the loops test ``curvature``, ``transverse``, ``visc > 0``, ``turb > 0`` (a
 run-wide constant, so the branch costs nothing per cell).
 """
 
@@ -137,11 +138,24 @@ def pore_fluid_drag(visc, h):
 
 
 @njit(**_PURE)
-def stopping_impulse(mx, my, m, dt, resistance, drag):
+def turbulent_drag(turb, h):
+    """Coefficient ``g / (xi h^2)`` (1/m^2) of the Voellmy turbulent resistance ``g |v|^2 / xi`` per unit
+    density and area, ``turb = g / xi``: the resistance is this times ``|m|^2`` with ``m = h |v|``.  Quadratic in
+    the speed, so it is applied implicitly (:func:`stopping_impulse`): ``dm/dt = -b m^2`` has the exact solution
+    ``m / (1 + b m dt)``, which never reverses the flow however stiff a thin film makes it."""
+    return turb / (h * h)
+
+
+@njit(**_PURE)
+def stopping_impulse(mx, my, m, dt, resistance, drag, quad):
     """Momentum ``(mx, my)`` of magnitude ``m`` after the resistance (per unit area, along the velocity) acting
-    over dt and a linear drag of rate ``drag`` (1/s): ``|m|' = max(0, |m| - dt resistance) / (1 + dt drag)``.
-    The speed falls and stops at zero, never reversing.  Returns ``(mx, my)``; a cell at rest stays at rest."""
-    m_new = (m - dt * resistance) / (1.0 + dt * drag)
+    over dt, then a linear drag of rate ``drag`` (1/s) and a quadratic one ``quad |m|^2``:
+    ``m_c = |m| - dt resistance``, ``|m|' = m_c / (1 + dt (drag + quad m_c))`` and 0 if ``m_c <= 0``.
+    Each part alone is exact for its own term held over dt (the Coulomb impulse, the linear decay to first order,
+    the quadratic one exactly); together they are a first-order split.  The speed falls and stops at zero, never
+    reversing.  Returns ``(mx, my)``; a cell at rest stays at rest."""
+    m_c = m - dt * resistance
+    m_new = m_c / (1.0 + dt * (drag + quad * max(m_c, 0.0)))
     r = m_new / (m if m > 0.0 else 1.0)
     moving = m > 0.0
     return ((mx * r if m_new > 0.0 else 0.0) if moving else mx,

@@ -66,6 +66,10 @@ class Terrain:
     aux, fx, fy : packed per-cell and per-face geometry, indexed by the names in :mod:`solver.state`.
     frame : ``"bed"`` or ``"map"``.
     curved : whether any cell has non-zero curvature (the solver skips the centripetal term otherwise).
+    valid : (ny, nx) bool, False on a DEM's NODATA cells (None: every cell holds data).  A scene lets mass leave
+        through them or walls them off (:class:`~solver.scene.Scene`, ``outside``).
+    crs : the map's coordinate reference system as WKT (from a ``.prj`` beside an ESRI ASCII grid, or a GeoTIFF's
+        own), carried to every output; ``""`` when unknown.
     """
 
     x: np.ndarray
@@ -80,6 +84,8 @@ class Terrain:
     frame: str = "bed"
     g: float = G
     description: str = ""
+    valid: np.ndarray | None = field(default=None, repr=False)
+    crs: str = field(default="", repr=False)
 
     def __post_init__(self):
         g = float(self.g) if isinstance(self.g, (int, float)) and not isinstance(self.g, bool) else math.nan
@@ -97,6 +103,11 @@ class Terrain:
     @property
     def shape(self) -> tuple[int, int]:
         return self.aux.shape[1], self.aux.shape[2]
+
+    @property
+    def valid_mask(self) -> np.ndarray:
+        """``valid``, or all True where every cell holds data."""
+        return np.ones(self.shape, dtype=bool) if self.valid is None else self.valid
 
     @property
     def curved(self) -> bool:
@@ -205,11 +216,14 @@ class Terrain:
     # ------------------------------------------------------------------ DEM
     @classmethod
     def from_dem(cls, z, dx: float, dy: float | None = None, x0: float = 0.0, y0: float = 0.0,
-                 g: float = G) -> "Terrain":
+                 g: float = G, nodata: bool = False, crs: str = "") -> "Terrain":
         """Terrain from elevations ``z[j, i]`` (m) on a map grid; x along axis 1, y along axis 0.
 
         ``x0, y0`` are the map coordinates of the grid's lower-left corner; cell centres lie at
-        ``x0 + (i + 1/2) dx`` and ``y0 + (j + 1/2) dy``.
+        ``x0 + (i + 1/2) dx`` and ``y0 + (j + 1/2) dy``.  ``nodata=True`` accepts NaN elevations as NODATA cells
+        (``valid`` is False there): their geometry is that of the nearest data cell's elevation, the slopes of the
+        data cells beside them are one-sided differences within the data, and no curvature is taken across the
+        edge of the data (a flat continuation would read as a kink of the full slope angle).  ``crs``: WKT.
         """
         z = np.asarray(z, dtype=float)
         if z.ndim != 2:
@@ -218,15 +232,22 @@ class Terrain:
         if nx < 1 or ny < 1:
             raise ValueError(f"z must hold at least one cell, got shape {z.shape}")
         bad = ~np.isfinite(z)
+        valid = None
         if bad.any():
             j, i = np.argwhere(bad)[0]
-            raise ValueError(f"z holds {int(bad.sum())} NaN or infinite elevations (first at row {j}, column {i}); "
-                             f"every elevation must be a finite number")
+            if not nodata or np.isinf(z).any():
+                raise ValueError(f"z holds {int(bad.sum())} NaN or infinite elevations (first at row {j} counted "
+                                 f"from the south, column {i} from the west); every elevation must be a finite "
+                                 f"number{'' if nodata else ' (NaN marks NODATA only with nodata=True)'}")
+            if bad.all():
+                raise ValueError("z: every cell is NODATA")
+            valid = ~bad
+            z = _fill_nearest(z, valid)
         dx = _positive("dx", dx)
         dy = dx if dy is None else _positive("dy", dy)
         with np.errstate(over="ignore", invalid="ignore"):   # an overflow is refused by __post_init__
-            bx = np.gradient(z, dx, axis=1) if nx > 1 else np.zeros_like(z)
-            by = np.gradient(z, dy, axis=0) if ny > 1 else np.zeros_like(z)
+            bx = _gradient(z, dx, 1, valid) if nx > 1 else np.zeros_like(z)
+            by = _gradient(z, dy, 0, valid) if ny > 1 else np.zeros_like(z)
             sx = np.sqrt(1.0 + bx * bx)
             n = np.sqrt(1.0 + bx * bx + by * by)
             aux = np.zeros((NAUX, ny, nx))
@@ -236,6 +257,9 @@ class Terrain:
             aux[INVA] = 1.0 / (dx * dy * n)
             aux[CXX] = _facet_curvature(z, dx, axis=1)
             aux[CYY] = _facet_curvature(z, dy, axis=0)
+            if valid is not None:
+                aux[CXX][~_interior(valid, 1)] = 0.0
+                aux[CYY][~_interior(valid, 0)] = 0.0
 
             lx = dy * np.sqrt(1.0 + by * by)      # length of x faces, per cell
             ly = dx * sx                          # length of y faces, per cell
@@ -247,14 +271,17 @@ class Terrain:
             fy[DIST] = _face_mean(dy * np.sqrt(1.0 + by * by), axis=0)
         x = x0 + (np.arange(nx) + 0.5) * dx
         y = y0 + (np.arange(ny) + 0.5) * dy
+        desc = f"DEM {ny}x{nx}, {dx:g} m" + ("" if valid is None else f", {int(bad.sum())} NODATA cells")
         return cls(x=x, y=y, z=z.copy(), horizontal=np.broadcast_to(x - x0, (ny, nx)).copy(), dx=dx, dy=dy,
-                   aux=aux, fx=fx, fy=fy, frame="map", g=g, description=f"DEM {ny}x{nx}, {dx:g} m")
+                   aux=aux, fx=fx, fy=fy, frame="map", g=g, description=desc, valid=valid, crs=str(crs))
 
     @classmethod
     def from_file(cls, path, dx: float | None = None, g: float = G) -> "Terrain":
-        """Read a DEM: ESRI ASCII grid (``.asc``), or a ``.npy`` array (then ``dx`` is required).
+        """Read a DEM: ESRI ASCII grid (``.asc``, its CRS from a ``.prj`` beside it), GeoTIFF (``.tif``, needs the
+        ``geo`` extra), or a ``.npy`` array (then ``dx`` is required).
 
-        NODATA cells are rejected: mark the edge of the area of interest with walls instead.
+        NODATA cells (the header's ``NODATA_value``, ``nan`` in the grid, a GeoTIFF's mask) become cells that are
+        not ``valid`` (:meth:`from_dem` with ``nodata=True``).
         """
         path = Path(path)
         if not path.exists():
@@ -270,7 +297,7 @@ class Terrain:
                 raise ValueError(f"{path}: not a NumPy .npy array of elevations") from None
             if z.size > MAX_DEM_CELLS:
                 raise ValueError(f"{path}: {z.size:,} cells exceed the {MAX_DEM_CELLS:.0e} a DEM may hold")
-            return cls.from_dem(np.array(z, dtype=float), dx=dx, g=g)
+            return cls.from_dem(np.array(z, dtype=float), dx=dx, g=g, nodata=True)
         if path.suffix.lower() in (".tif", ".tiff"):
             try:
                 import rasterio  # optional: pip install .[geo]
@@ -281,8 +308,11 @@ class Terrain:
                 if np.ma.is_masked(z):
                     z = z.filled(np.nan)
                 t = src.transform
+                if t.b != 0.0 or t.d != 0.0 or t.e >= 0.0:
+                    raise ValueError(f"{path}: only north-up GeoTIFFs without rotation are read (transform {t})")
                 return cls.from_dem(np.asarray(z, float)[::-1], dx=abs(t.a), dy=abs(t.e),
-                                    x0=t.c, y0=t.f + t.e * src.height, g=g)
+                                    x0=t.c, y0=t.f + t.e * src.height, g=g, nodata=True,
+                                    crs=src.crs.to_wkt() if src.crs else "")
         return cls._from_ascii(path, g)
 
     @classmethod
@@ -336,16 +366,72 @@ class Terrain:
         nodata = header.get("nodata_value")
         if nodata is not None:
             data = np.where(data == nodata, np.nan, data)
-        return cls.from_dem(data[::-1], dx=header["cellsize"], x0=x0, y0=y0, g=g)  # rows run north to south
+        return cls.from_dem(data[::-1], dx=header["cellsize"], x0=x0, y0=y0, g=g, nodata=True,  # rows run N to S
+                            crs=read_prj(path))
 
 
-def write_ascii_grid(path, z, dx: float, x0: float = 0.0, y0: float = 0.0, nodata: float = -9999.0) -> None:
-    """Write ``z[j, i]`` (j increasing northwards) as an ESRI ASCII grid."""
+MAX_PRJ_BYTES = 65536
+
+
+def read_prj(path: Path) -> str:
+    """The WKT of the ``.prj`` file beside ``path`` ("" if there is none).  Read with a bound, and never quoted."""
+    prj = Path(path).with_suffix(".prj")
+    if not prj.is_file():
+        return ""
+    if prj.stat().st_size > MAX_PRJ_BYTES:
+        raise ValueError(f"{prj}: more than {MAX_PRJ_BYTES} bytes; not a projection file")
+    try:
+        return prj.read_text(encoding="utf-8", errors="strict").strip()
+    except UnicodeDecodeError:
+        raise ValueError(f"{prj}: not a text projection file (WKT)") from None
+
+
+def write_ascii_grid(path, z, dx: float, x0: float = 0.0, y0: float = 0.0, nodata: float = -9999.0,
+                     crs: str = "") -> None:
+    """Write ``z[j, i]`` (j increasing northwards) as an ESRI ASCII grid; NaN as ``nodata``; with ``crs`` (WKT)
+    also the ``.prj`` beside it."""
     z = np.asarray(z, float)
     with open(path, "w") as fh:
-        fh.write(f"ncols {z.shape[1]}\nnrows {z.shape[0]}\nxllcorner {x0!r}\nyllcorner {y0!r}\n"
-                 f"cellsize {dx!r}\nNODATA_value {nodata!r}\n")
+        fh.write(f"ncols {z.shape[1]}\nnrows {z.shape[0]}\nxllcorner {float(x0)!r}\nyllcorner {float(y0)!r}\n"
+                 f"cellsize {float(dx)!r}\nNODATA_value {float(nodata)!r}\n")
         np.savetxt(fh, np.where(np.isfinite(z), z, nodata)[::-1], fmt="%.10g")
+    if crs:
+        Path(path).with_suffix(".prj").write_text(crs)
+
+
+def _fill_nearest(z: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """``z`` with every NODATA cell given the elevation of its nearest data cell."""
+    from scipy.ndimage import distance_transform_edt
+    _, (jj, ii) = distance_transform_edt(~valid, return_indices=True)
+    return z[jj, ii]
+
+
+def _interior(valid: np.ndarray, axis: int) -> np.ndarray:
+    """Data cells whose two neighbours along ``axis`` are data cells too (the grid's edge counts as data)."""
+    v = np.moveaxis(valid, axis, -1)
+    lo = np.concatenate([v[..., :1], v[..., :-1]], axis=-1)
+    hi = np.concatenate([v[..., 1:], v[..., -1:]], axis=-1)
+    return np.moveaxis(v & lo & hi, -1, axis)
+
+
+def _gradient(z: np.ndarray, d: float, axis: int, valid: np.ndarray | None) -> np.ndarray:
+    """Central differences along ``axis`` (one-sided at the grid's edges, :func:`numpy.gradient`); with ``valid``,
+    a data cell beside NODATA takes the one-sided difference within the data, and one with no data neighbour
+    along ``axis`` 0."""
+    grad = np.gradient(z, d, axis=axis)
+    if valid is None:
+        return grad
+    a, g, v = (np.moveaxis(x, axis, -1) for x in (z, grad, valid))
+    has_lo = np.zeros_like(v)
+    has_hi = np.zeros_like(v)
+    has_lo[..., 1:] = v[..., :-1]
+    has_hi[..., :-1] = v[..., 1:]
+    step = np.diff(a, axis=-1) / d
+    fwd = np.concatenate([step, np.zeros_like(step[..., :1])], axis=-1)
+    bwd = np.concatenate([np.zeros_like(step[..., :1]), step], axis=-1)
+    g = np.where(has_lo & has_hi, g, np.where(has_hi, fwd, np.where(has_lo, bwd, 0.0)))
+    g = np.where(v, g, np.moveaxis(grad, axis, -1))
+    return np.moveaxis(g, -1, axis)
 
 
 def _face_mean(per_cell: np.ndarray, axis: int) -> np.ndarray:

@@ -39,6 +39,9 @@ def _random_case(seed, ny, nx, mode):
     sc = Scene(t, h, walls=walls, boundary=edges, velocity=(u, v))
     mat = Material(phi_bed=rng.uniform(5, 30), phi_int=35.0, lambda0=rng.uniform(0, 0.9), viscosity=0.1,
                    fluid_fraction=0.4, rho=2000.0, rho_f=1000.0, earth_pressure=mode)
+    if mode in ("switching", "isotropic") and rng.uniform() < 0.5:
+        # a Voellmy material: isotropic stress, no transverse shear, and a turbulent drag stiff in the films
+        mat = dataclasses.replace(mat, rheology="voellmy", xi=rng.uniform(10.0, 2000.0))
     return sc, mat
 
 
@@ -57,7 +60,7 @@ def _prepare(sc, mat, order, tracer, kap_prev=None, dt_prev=0.0):
 def _twin_args(setup, state):
     s = setup
     return dict(aux=s.aux, fx=s.fx, fy=s.fy, wall=s.wall.astype(bool), lam=state.lam, material_k=(s.k_act, s.k_pass),
-                mode=s.mode, tanphi=s.tanphi, sin_phi_int=s.sin_phi_int, visc=s.visc, h_dry=s.h_dry,
+                mode=s.mode, tanphi=s.tanphi, sin_phi_int=s.sin_phi_int, visc=s.visc, turb=s.turb, h_dry=s.h_dry,
                 open_x=s.open_x, open_y=s.open_y, curvature=s.curvature, transverse=s.transverse, tracer=s.tracer,
                 kap_prev=state.kap.copy(), strain_k=s.k_strain, dt_prev=state.dt_prev, h_tol=s.h_tol)
 
@@ -128,7 +131,7 @@ def test_first_order_across_strips_and_threads(threads):
 def test_first_order_k_strain():
     """k relaxing with strain reads the previous step's k and the previous dt, as the twin does."""
     sc, mat0 = _random_case(3, 6, 40, "switching")
-    mat = dataclasses.replace(mat0, k_strain=0.05)
+    mat = dataclasses.replace(mat0, k_strain=0.05, rheology="mixture")
     kap_prev = np.random.default_rng(5).uniform(0.8, 4.0, size=sc.depth.shape)
     setup, stepper, kap_ref = _check_first_order(sc, mat, kap_prev=kap_prev, dt_prev=2e-3)
     moving = (stepper.qn[HU] != 0.0) | (stepper.qn[HV] != 0.0)

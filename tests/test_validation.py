@@ -138,7 +138,8 @@ def test_ascii_grid_round_trip(tmp_path):
     t = Terrain.from_file(tmp_path / "dem.asc")
     np.testing.assert_allclose(t.z, z)
     assert t.dx == 2.0 and t.x[0] == 101.0 and t.y[0] == 51.0
-    z[2, 3] = np.nan
-    write_ascii_grid(tmp_path / "bad.asc", z, dx=2.0)
-    with pytest.raises(ValueError, match="NaN"):
-        Terrain.from_file(tmp_path / "bad.asc")
+    z[2, 3] = np.nan                   # NODATA is a cell outside the valid area, not an error
+    write_ascii_grid(tmp_path / "holes.asc", z, dx=2.0)
+    assert np.argwhere(~Terrain.from_file(tmp_path / "holes.asc").valid_mask).tolist() == [[2, 3]]
+    with pytest.raises(ValueError, match="NaN marks NODATA only with nodata=True"):
+        Terrain.from_dem(z, dx=2.0)
