@@ -86,7 +86,8 @@ def _study_scene(args) -> int:
             if now - bar.n >= 0.01 * t_end or now >= t_end:
                 bar.update(now - bar.n)
         r = simulate(scene, material, t_end, order=args.order or num["order"], cfl=num["cfl"], pore_pressure=pp,
-                     deposit_threshold=threshold, progress=progress)
+                     deposit_threshold=threshold, progress=progress, rest_ke_fraction=num["rest_ke_fraction"],
+                     rest_duration=num["rest_duration"])
     s = deposit_summary(r, t, threshold)
     a = path_summary(r, scene, threshold, peak_threshold, path, study.scene.corridor)
     along = "along the thalweg" if t.frame == "map" else "along x"

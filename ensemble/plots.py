@@ -22,20 +22,27 @@ def plot_all(ds: xr.Dataset, out: Path, threshold: float | None = None) -> list[
     if ok.sizes["member"] == 0:
         raise ValueError("the store holds no successful member yet; nothing to plot")
     names = parameter_names(ds)
-    if "thickness" in ds:
-        thr = threshold if threshold is not None else float(ds.attrs.get("deposit_threshold_m", 1e-3)) \
-            if isinstance(ds.attrs.get("deposit_threshold_m"), (int, float)) else 1e-3
-        p = exceedance_probability(ds, thr).compute()
-        fig, ax = plt.subplots(figsize=(9, 4), layout="constrained")
-        if "elevation" in ds.coords:
-            ax.contour(ds.x, ds.y, ds.elevation, levels=15, colors="0.6", linewidths=0.5)
-        m = ax.pcolormesh(ds.x, ds.y, np.where(p > 0, p, np.nan), cmap="viridis", vmin=0, vmax=1, shading="auto")
-        fig.colorbar(m, ax=ax, label=f"P[thickness > {thr:g} m] (1)")
+    for var, key, what, png in (("thickness", "deposit_threshold_m", "deposit", "exceedance.png"),
+                                ("max_depth", "peak_threshold_m", "flow (peak depth)", "affected_exceedance.png")):
+        if var not in ds or (var == "max_depth" and "thalweg_x" not in ds.coords):
+            continue            # the peak-depth map is drawn for DEM scenes, where it is the hazard map
+        thr = threshold if threshold is not None else float(ds.attrs.get(key, 1e-3)) \
+            if isinstance(ds.attrs.get(key), (int, float)) else 1e-3
+        p = exceedance_probability(ds, thr, var).compute()
+        fig, ax = plt.subplots(figsize=(9, 4) if "thalweg_x" not in ds.coords else (7, 7), layout="constrained")
+        background = _background(ax, ds)
+        m = ax.pcolormesh(ds.x, ds.y, np.where(p > 0, p, np.nan), cmap="viridis", vmin=0, vmax=1, shading="auto",
+                          alpha=0.8 if "thalweg_x" in ds.coords else 1.0)
+        if "thalweg_x" in ds.coords:
+            ax.plot(ds.thalweg_x, ds.thalweg_y, "k--", lw=1, label="thalweg")
+            ax.legend(fontsize=8, loc="lower right")
+        fig.colorbar(m, ax=ax, label=f"P[{var} > {thr:g} m] (1)")
         ax.set_aspect("equal")
-        ax.set_xlabel("x (m)")
+        crs = "" if "crs" not in ds.variables else " (map, " + _crs_name(ds) + ")"
+        ax.set_xlabel("x (m)" + crs)
         ax.set_ylabel("y (m)")
-        ax.set_title(f"deposit exceedance probability over {ok.sizes['member']} members (grey: bed contours)")
-        made.append(out / "exceedance.png")
+        ax.set_title(f"{what} exceedance probability over {ok.sizes['member']} members ({background})", fontsize=9)
+        made.append(out / png)
         fig.savefig(made[-1], dpi=110)
         plt.close(fig)
     r = ok["runout"].values
@@ -85,3 +92,26 @@ def _runout_plots(plt, ds, ok, r, names, out):
         fig.savefig(made[-1], dpi=110)
         plt.close(fig)
     return made
+
+
+def _background(ax, ds) -> str:
+    """A hillshade of a DEM (NaN elevations: NODATA) or contours of a flume's bed; returns what was drawn."""
+    if "elevation" not in ds.coords:
+        return "no bed"
+    z = ds.elevation.values.astype(float)
+    if "thalweg_x" in ds.coords:
+        from matplotlib.colors import LightSource
+        dx = float(ds.x[1] - ds.x[0]) if ds.x.size > 1 else 1.0
+        dy = float(ds.y[1] - ds.y[0]) if ds.y.size > 1 else dx
+        filled = np.where(np.isfinite(z), z, np.nanmin(z))
+        shade = LightSource(azdeg=315, altdeg=45).hillshade(filled, dx=dx, dy=dy)
+        ax.pcolormesh(ds.x, ds.y, np.where(np.isfinite(z), shade, np.nan), cmap="gray", shading="auto")
+        return "over a hillshade of the DEM"
+    ax.contour(ds.x, ds.y, z, levels=15, colors="0.6", linewidths=0.5)
+    return "grey: bed contours"
+
+
+def _crs_name(ds) -> str:
+    wkt = str(ds["crs"].attrs.get("crs_wkt", ""))
+    start = wkt.find('"')
+    return wkt[start + 1:wkt.find('"', start + 1)] if start >= 0 else "CRS in the store"

@@ -110,6 +110,11 @@ class Numerics(_Strict):
     cfl: float = _numeric(0.8, "1", 0.0, 1.0, "Courant number", lo_open=True)
     t_end: float = Field(default=60.0, gt=0, allow_inf_nan=False,
                          description="end time (s); a run ends earlier when the mass is at rest")
+    rest_ke_fraction: float = Field(default=1e-6, gt=0, lt=1, allow_inf_nan=False,
+                                    description="the run is at rest once its kinetic energy has stayed below this "
+                                                "fraction of its peak for rest_duration (AvaFrame stops at 0.01)")
+    rest_duration: float = Field(default=0.5, ge=0, le=1e6, allow_inf_nan=False,
+                                 description="seconds the kinetic energy must stay below rest_ke_fraction")
     wall_time_limit: float = Field(default=21600.0, gt=0, allow_inf_nan=False,
                                    description="wall-clock seconds a member may run before it is stopped and "
                                                "stored as failed")

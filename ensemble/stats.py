@@ -153,8 +153,9 @@ def summary(ds: xr.Dataset) -> str:
     fixed = json.loads(ds.attrs.get("fixed_parameters", "{}"))
     if fixed:
         lines.append("  fixed: " + ", ".join(f"{k} = {v:g}" for k, v in fixed.items()))
-    for var in ("runout", "travel_angle", "deposit_area", "max_thickness", "stop_time", "deposition_time",
-                "rest_time", "moving_fraction", "snout_share"):
+    for var in ("runout", "travel_angle", "runout_peak", "travel_angle_peak", "affected_area", "deposit_area",
+                "max_thickness", "csi", "hss", "tpr", "fpr", "stop_time", "deposition_time", "rest_time",
+                "moving_fraction", "snout_share"):
         if var not in ds:
             continue
         d = runout_distribution(ds, var)
@@ -176,10 +177,31 @@ def summary(ds: xr.Dataset) -> str:
         except ValueError as exc:
             lines.append(f"  Sobol indices: {exc}")
         lines += _more_sobol(ds)
+    lines += _auroc(ds)
     maps = [v for v in ds.data_vars if ds[v].dims == ("member", "y", "x")]
     lines.append("  maps: " + (", ".join(maps) if maps else "none") + "; variables: " +
                  ", ".join(sorted(v for v in ds.data_vars if ds[v].dims == ("member",))))
     return "\n".join(lines)
+
+
+def _auroc(ds: xr.Dataset) -> list[str]:
+    """AUROC of the ensemble's exceedance map (the fraction of done members whose peak depth exceeded the peak
+    threshold) against the store's reference footprint, the score of an ensemble as a hazard map."""
+    if "reference_footprint" not in ds.coords or "max_depth" not in ds:
+        return []
+    from solver.skill import auroc
+    thr = ds.attrs.get("peak_threshold_m")
+    if not isinstance(thr, (int, float)):
+        return []
+    done = ds["status"].values == 1
+    if not done.any():
+        return []
+    exceed = (ds["max_depth"].isel(member=np.flatnonzero(done)) > thr).mean("member").values
+    ref = ds["reference_footprint"].values == 1
+    valid = np.isfinite(ds["elevation"].values) if "elevation" in ds.coords else None
+    area = auroc(exceed, ref, valid=valid)
+    return [f"  AUROC of the exceedance map (peak depth > {thr:g} m, {int(done.sum())} members) against the "
+            f"reference footprint: {area:.3f}"]
 
 
 def _more_sobol(ds: xr.Dataset) -> list[str]:

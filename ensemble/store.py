@@ -34,9 +34,11 @@ import xarray as xr
 
 from solver._provenance import source_digest
 
+from .inputs import member_path
 from .params import fixed, varied
 from .status import STATUS_MEANINGS
-from .task import GAUGE_ATTRS, MAP_ATTRS, SCALARS, STOP_CODES, gauge_times, parameter_attrs, solver_version
+from .task import (GAUGE_ATTRS, MAP_ATTRS, SCALARS, STOP_CODES, gauge_times, parameter_attrs, reference_footprint,
+                   solver_version)
 
 warnings.filterwarnings("ignore", message=".*Consolidated metadata.*")
 
@@ -157,6 +159,18 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
     ny, nx = t.shape
     grid = grid_coords(t) if study.outputs.maps else {}
     coords.update(grid)
+    thalweg = member_path(study, scene)
+    if thalweg is not None:
+        coords["thalweg_x"] = ("thalweg_vertex", thalweg.xy[:, 0], dict(units="m", long_name="x of the thalweg's "
+                               "vertices (runout is measured along it from the first)"))
+        coords["thalweg_y"] = ("thalweg_vertex", thalweg.xy[:, 1], dict(units="m", long_name="y of the thalweg's "
+                               "vertices"))
+    ref = reference_footprint(study, t) if study.outputs.maps else None
+    if ref is not None:
+        coords["reference_footprint"] = (("y", "x"), ref.astype(np.int8), dict(
+            long_name="reference footprint the members are scored against (score.reference above its threshold)",
+            source=str(study.score.reference), flag_values=[0, 1], flag_meanings="not_affected affected",
+            **({"grid_mapping": "crs"} if "crs" in grid else {})))
     for name in study.outputs.maps:
         units, long_name = MAP_ATTRS[name]
         data[name] = (("member", "y", "x"), da.full((n, ny, nx), np.nan, dtype="f4", chunks=-1),

@@ -89,7 +89,8 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         threshold = study.outputs.threshold or 1e-3 * float(scene.depth.max())
         r = simulate(scene, material, num["t_end"], order=num["order"], cfl=num["cfl"], pore_pressure=pp,
                      gauges=study.outputs.gauges, deposit_threshold=threshold,
-                     max_wall_time=num["wall_time_limit"])
+                     max_wall_time=num["wall_time_limit"], rest_ke_fraction=num["rest_ke_fraction"],
+                     rest_duration=num["rest_duration"])
         if r.stop_reason == "wall_time":
             raise TimeoutError(f"numerics.wall_time_limit = {num['wall_time_limit']:g} s reached at t = "
                                f"{r.time:.4g} s of t_end = {num['t_end']:g} s after {r.steps} steps")

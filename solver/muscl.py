@@ -32,7 +32,7 @@ from .sources import (basal_coulomb, centripetal_load, dead_band, effective_norm
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
                       turbulent_drag, wave_coefficient)
-from .state import (CXX, CYY, DIST, FC, FH, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, MODE_ACTIVE,
+from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, MODE_ACTIVE,
                     MODE_PASSIVE, MODE_SWITCHING, NFLUX, PBAND, PSIG, PSTRESS, PU, PV, ST_CHANGED, ST_CLIPPED, ST_HMIN,
                     ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL)
 
@@ -313,7 +313,7 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
                 m = math.sqrt(mx * mx + my * my)
                 load = aux[GZ, j, i]
                 if curvature:
-                    load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], mx / h, my / h)
+                    load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], aux[CXY, j, i], mx / h, my / h)
                 res = basal_coulomb(lm, load, h, tanphi)
                 mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, h) if visc > 0.0 else 0.0,
                                           turbulent_drag(turb, h) if turb > 0.0 else 0.0)

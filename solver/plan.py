@@ -25,10 +25,9 @@ class Setup:
     ``aux``, ``fx``, ``fy`` are the terrain's per-cell fields and face geometry (see :mod:`solver.state`);
     ``wall`` the wall mask (uint8); ``open_x``/``open_y`` whether the lower / upper edge of each direction is
     open; ``tanphi = tan(phi_bed)``, ``sin_phi_int``, ``visc = 2 v_f mu / rho``, ``turb = g / xi`` (Voellmy; 0:
-    none); ``h_dry`` the depth below which
-    a cell has no velocity and ``h_tol`` the round-off below zero that is clipped; ``h_film`` the depth (the grain
-    diameter) below which a moving or changing cell is not counted in the step's statistics; ``margin`` the cells
-    the active box grows by (the stencil's reach).
+    none); ``h_dry`` the depth below which a cell has no velocity and ``h_tol`` the round-off below zero that is
+    clipped; ``h_film`` the depth (the grain diameter) below which a moving or changing cell is not counted in the
+    step's statistics; ``margin`` the cells the active box grows by (the stencil's reach).
     """
 
     aux: np.ndarray
@@ -101,8 +100,8 @@ def make_setup(scene: Scene, material: Material, order: int = 1, h_dry: float | 
         open_x=(e["x_lo"] == "open", e["x_hi"] == "open"), open_y=(e["y_lo"] == "open", e["y_hi"] == "open"),
         k_act=k_act, k_pass=k_pass, mode=EARTH_PRESSURE_MODES[material.stress_mode],
         tanphi=math.tan(math.radians(material.phi_bed)), sin_phi_int=math.sin(math.radians(material.phi_int)),
-        visc=material.viscous_coefficient, turb=material.turbulence(t.g), h_dry=float(h_dry), h_tol=1e-12 * max(hmax, 1e-300),
-        h_film=material.grain_diameter,
+        visc=material.viscous_coefficient, turb=material.turbulence(t.g), h_dry=float(h_dry),
+        h_tol=1e-12 * max(hmax, 1e-300), h_film=material.grain_diameter,
         k_strain=material.k_strain, do_y=ny > 1, curvature=t.curved,
         transverse=ny > 1 and material.internal_friction and (transverse is None or bool(transverse)),
         tracer=bool(tracer),

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .state import (CXX, CYY, DIST, DIV_TOL, GX, GY, GZ, H, HELD_BOTH, HELD_LEFT, HELD_RIGHT, HL, HU, HV, INVA, LEN,
-                    NOT_HELD)
+from .state import (CXX, CXY, CYY, DIST, DIV_TOL, GX, GY, GZ, H, HELD_BOTH, HELD_LEFT, HELD_RIGHT, HL, HU, HV, INVA,
+                    LEN, NOT_HELD)
 
 def hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     """Vectorised twin of :func:`solver.riemann.hllc`; returns (F_h, F_n, F_t, F_lambda, s_max) arrays."""
@@ -282,7 +282,8 @@ def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int
     hs = np.where(wet, h, 1.0)
     load = aux[GZ]
     if curvature:
-        load = load + np.maximum(0.0, aux[CXX] * (mx / hs) ** 2 + aux[CYY] * (my / hs) ** 2)
+        load = load + np.maximum(0.0, aux[CXX] * (mx / hs) ** 2 + 2.0 * aux[CXY] * (mx / hs) * (my / hs) +
+                                 aux[CYY] * (my / hs) ** 2)
     res = (1.0 - lam) * load * h * tanphi
     m_c = m - dt * res
     mnew = m_c / (1.0 + dt * (visc + turb * np.maximum(m_c, 0.0)) / hs ** 2)

@@ -44,7 +44,7 @@ from .sources import (basal_coulomb, centripetal_load, dead_band, effective_norm
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
                       turbulent_drag, wave_coefficient)
-from .state import (CXX, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
+from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
                     MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NSTAT, ST_CHANGED, ST_CLIPPED, ST_HMIN,
                     ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL, ST_OUT, ST_RATE_X)
 
@@ -53,8 +53,9 @@ W = 264         # stride of a scratch or static row: TW cells and two ghosts on 
 
 # static fields of a strip row: LENW/DISTW belong to a cell's west face (x face i), LENS/DISTS to its south face
 # (y face j); IDX/IDY are 1 / (the bed distance between its two x / y neighbours), AREA = 1/INVA
-S_GX, S_GY, S_GZ, S_CXX, S_CYY, S_INVA, S_WALL, S_LENW, S_DISTW, S_LENS, S_DISTS, S_IDX, S_IDY, S_AREA = range(14)
-NSTATIC = 14
+S_GX, S_GY, S_GZ, S_CXX, S_CYY, S_INVA, S_WALL, S_LENW, S_DISTW, S_LENS, S_DISTS, S_IDX, S_IDY, S_AREA, S_CXY = \
+    range(15)
+NSTATIC = 15
 
 # ring of primitives, field rows of one slot
 R_H, R_HU, R_HV, R_HL, R_U, R_V, R_LAM, R_KAP, R_STRESS, R_BAND, R_WALL, R_IH, R_SIG = range(13)
@@ -94,7 +95,7 @@ def pack_static(aux: np.ndarray, fx: np.ndarray, fy: np.ndarray, wall: np.ndarra
     S = np.zeros((ny + 2, NSTATIC, nx + 4))        # cell (j, i) at S[j + 1, :, i + 2]
     rows, cols = slice(1, -1), slice(2, -2)
     for f, src in ((S_GX, aux[GX]), (S_GY, aux[GY]), (S_GZ, aux[GZ]), (S_CXX, aux[CXX]), (S_CYY, aux[CYY]),
-                   (S_INVA, aux[INVA])):
+                   (S_INVA, aux[INVA]), (S_CXY, aux[CXY])):
         S[rows, f, cols] = src
     S[:, S_WALL, :] = 1.0
     S[rows, S_WALL, cols] = wall != 0
@@ -411,7 +412,8 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
         hh = h if h > h_dry else 1.0
         load = St[_u(sb + S_GZ * W + c)]
         if curvature:
-            load = centripetal_load(load, St[_u(sb + S_CXX * W + c)], St[_u(sb + S_CYY * W + c)], mx / hh, my / hh)
+            load = centripetal_load(load, St[_u(sb + S_CXX * W + c)], St[_u(sb + S_CYY * W + c)],
+                                    St[_u(sb + S_CXY * W + c)], mx / hh, my / hh)
         res = basal_coulomb(lm, load, h, tanphi)
         mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, hh) if visc > 0.0 else 0.0,
                                   turbulent_drag(turb, hh) if turb > 0.0 else 0.0)

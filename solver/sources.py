@@ -21,7 +21,7 @@ Sources (sec. 4), applied after the conservative update as one fractional step
     reverses it: :func:`transverse_shear` ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)``; the reaction of the
     faces that carry no mass, :func:`no_penetration`; then :func:`basal_coulomb`
     ``(1-lambda) (g_z + a_n) h tan(phi_bed)`` with the centripetal load
-    :func:`centripetal_load` ``a_n = max(0, C_xx u^2 + C_yy v^2)`` and the pore-fluid drag
+    :func:`centripetal_load` ``a_n = max(0, C_xx u^2 + 2 C_xy u v + C_yy v^2)`` and the pore-fluid drag
     :func:`pore_fluid_drag` ``2 v_f mu |v| / (rho h)`` and, for a Voellmy material, the turbulent resistance
     :func:`turbulent_drag` ``g |v|^2 / xi``, brought together by :func:`stopping_impulse`.
 
@@ -116,10 +116,13 @@ def transverse_shear(m, dt, sin_phi_int, k, h, stress_gradient, shear, band):
 
 
 @njit(**_PURE)
-def centripetal_load(gz, cxx, cyy, u, v):
-    """Bed-normal load ``g_z + a_n`` with ``a_n = max(0, C_xx u^2 + C_yy v^2)``: a concave bend presses the flow
-    onto the bed, a convex one never makes the load negative."""
-    return gz + max(0.0, cxx * u * u + cyy * v * v)
+def centripetal_load(gz, cxx, cyy, cxy, u, v):
+    """Bed-normal load ``g_z + a_n`` with ``a_n = max(0, C_xx u^2 + 2 C_xy u v + C_yy v^2)``, the normal
+    curvature of the bed along the flow times |v|^2: a concave bend presses the flow onto the bed, a convex one
+    never makes the load negative.  The twist ``C_xy`` matters wherever the flow is not aligned with a grid axis:
+    down a gully running diagonally across the grid, C_xx and C_yy both hold the gully's cross-curvature, which
+    the flow along its floor does not feel, and ``2 C_xy u v`` cancels it."""
+    return gz + max(0.0, cxx * u * u + 2.0 * cxy * u * v + cyy * v * v)
 
 
 @njit(**_PURE)

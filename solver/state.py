@@ -12,6 +12,8 @@ Terrain fields ``aux[k, j, i]``:
     GX, GY, GZ  gravity components in the cell's bed frame (m/s^2)
     CXX, CYY    bed curvature along x and y (1/m), positive where the bed is concave-up
     INVA        1 / (true bed area of the cell) (1/m^2)
+    CXY         twist of the bed (1/m): the off-diagonal term of its curvature tensor, so that a flow along
+                (u, v) feels the normal curvature (C_xx u^2 + 2 C_xy u v + C_yy v^2) / |v|^2
 
 Face geometry ``fx[k, j, f]`` (x faces, f = 0..nx) and ``fy[k, f, i]`` (y faces, f = 0..ny):
     LEN   face length along the bed (m)
@@ -39,8 +41,8 @@ transverse-shear source:
 H, HU, HV, HL = 0, 1, 2, 3
 NSTATE = 4
 
-GX, GY, GZ, CXX, CYY, INVA = 0, 1, 2, 3, 4, 5
-NAUX = 6
+GX, GY, GZ, CXX, CYY, INVA, CXY = 0, 1, 2, 3, 4, 5, 6
+NAUX = 7
 
 LEN, DIST = 0, 1
 NFACE = 2

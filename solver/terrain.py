@@ -14,11 +14,21 @@ Two descriptions, both first-class (``physics.md`` section 1):
   ``dy sqrt(1+b_y^2)`` long and y faces ``dx sqrt(1+b_x^2)``, so a planar DEM inclined along x reproduces the
   bed-fitted plane exactly.  Curvature between neighbouring facets follows the paper:
   ``C = tan(dtheta/2) / (ds/2)`` with ``dtheta`` the change of facet angle and ``ds`` the bed distance between
-  facet midpoints.
+  facet midpoints, the curvature of the profile along each map axis; the cell's tensor follows from them below.
+
+On a DEM the curvature tensor ``(C_xx, C_xy, C_yy)`` is the second fundamental form of the surface on the cell
+frame's axes (x along map x, y the bed-parallel normal to it), so that the centripetal load
+``C_xx u^2 + 2 C_xy u v + C_yy v^2`` is the normal curvature along the flow whatever its direction on the grid.
+With ``E = 1 + b_x^2``, ``F = b_x b_y``, ``G = 1 + b_y^2``, ``n^2 = 1 + b_x^2 + b_y^2``:
+``C_xx = z_xx / (E n)``, ``C_xy = (z_xy - z_xx F / E) / n^2``, ``C_yy = (z_xx F^2 / E - 2 z_xy F + z_yy E) / n^3``,
+where the paper's facet curvatures along x and y stand for ``z_xx / E^(3/2)`` and ``z_yy / G^(3/2)`` and
+``z_xy`` is a central difference.  Without the twist term, a flow down a gully running diagonally across the grid
+feels the gully's cross-curvature as if it were turning (``docs/real_terrain.md``).
 
 Known limits of the DEM frame: momentum components of neighbouring cells are exchanged without rotating them
-into each other's frames, and the twist term ``C_xy`` of the curvature tensor is neglected; both vanish on planes
-and on surfaces that curve along one map axis only, and are small where slopes change slowly over a cell.
+into each other's frames (exact on planes and on surfaces that curve along one map axis only, small where slopes
+change slowly over a cell); the diagonal curvatures are the paper's facet formula and the twist a central
+difference, so the tensor is a mixed estimate, exact on planes and on quadrics.
 """
 
 from __future__ import annotations
@@ -29,7 +39,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .state import CXX, CYY, DIST, GX, GY, GZ, INVA, LEN, NAUX, NFACE
+from .state import CXX, CXY, CYY, DIST, GX, GY, GZ, INVA, LEN, NAUX, NFACE
 
 G = 9.81
 
@@ -111,7 +121,7 @@ class Terrain:
 
     @property
     def curved(self) -> bool:
-        return bool(np.any(self.aux[CXX] != 0.0) or np.any(self.aux[CYY] != 0.0))
+        return bool(np.any(self.aux[CXX] != 0.0) or np.any(self.aux[CYY] != 0.0) or np.any(self.aux[CXY] != 0.0))
 
     @property
     def cell_area(self) -> np.ndarray:
@@ -255,11 +265,19 @@ class Terrain:
             aux[GY] = -g * by / (sx * n)
             aux[GZ] = g / n
             aux[INVA] = 1.0 / (dx * dy * n)
-            aux[CXX] = _facet_curvature(z, dx, axis=1)
-            aux[CYY] = _facet_curvature(z, dy, axis=0)
-            if valid is not None:
-                aux[CXX][~_interior(valid, 1)] = 0.0
-                aux[CYY][~_interior(valid, 0)] = 0.0
+            # the curvature tensor in the cell's frame, the second fundamental form on its axes (module docstring),
+            # with the paper's facet curvatures standing for z_xx / E^(3/2) and z_yy / G^(3/2)
+            kx = _facet_curvature(z, dx, axis=1)
+            ky = _facet_curvature(z, dy, axis=0)
+            zxy = _twist(z, dx, dy)
+            if valid is not None:       # no curvature across the edge of the data, where z is only a fill
+                kx = np.where(_interior(valid, 1), kx, 0.0)
+                ky = np.where(_interior(valid, 0), ky, 0.0)
+                zxy = np.where(_interior(valid, 1) & _interior(valid, 0) & _corners(valid), zxy, 0.0)
+            E, F, G_ = sx * sx, bx * by, 1.0 + by * by
+            aux[CXX] = kx * sx / n
+            aux[CXY] = (zxy - kx * sx * F) / (n * n)
+            aux[CYY] = (kx * sx * F * F - 2.0 * zxy * F + ky * G_ ** 1.5 * E) / n ** 3
 
             lx = dy * np.sqrt(1.0 + by * by)      # length of x faces, per cell
             ly = dx * sx                          # length of y faces, per cell
@@ -439,6 +457,29 @@ def _face_mean(per_cell: np.ndarray, axis: int) -> np.ndarray:
     a = np.moveaxis(per_cell, axis, -1)
     out = np.concatenate([a[..., :1], 0.5 * (a[..., 1:] + a[..., :-1]), a[..., -1:]], axis=-1)
     return np.moveaxis(out, -1, axis)
+
+
+def _twist(z: np.ndarray, dx: float, dy: float) -> np.ndarray:
+    """The mixed derivative ``d^2 z / dx dy`` by central differences over the four diagonal neighbours (0 on the
+    grid's edge rows and columns, where the stencil is incomplete)."""
+    out = np.zeros_like(z)
+    if z.shape[0] >= 3 and z.shape[1] >= 3:
+        out[1:-1, 1:-1] = (z[2:, 2:] - z[2:, :-2] - z[:-2, 2:] + z[:-2, :-2]) / (4.0 * dx * dy)
+    return np.where(np.abs(out) * dx * dy < 1e-12 * (1.0 + np.abs(z)), 0.0, out)   # a plane's round-off
+
+
+def _second_difference(z: np.ndarray, dx: float) -> np.ndarray:
+    """``d^2 z / dx^2`` by central differences along x (0 on the edge columns)."""
+    out = np.zeros_like(z)
+    if z.shape[1] >= 3:
+        out[:, 1:-1] = (z[:, 2:] - 2.0 * z[:, 1:-1] + z[:, :-2]) / (dx * dx)
+    return out
+
+
+def _corners(valid: np.ndarray) -> np.ndarray:
+    """Cells whose four diagonal neighbours hold data (the grid's edge counts as data)."""
+    v = np.pad(valid, 1, constant_values=True)
+    return v[2:, 2:] & v[2:, :-2] & v[:-2, 2:] & v[:-2, :-2]
 
 
 def _facet_curvature(z: np.ndarray, d: float, axis: int) -> np.ndarray:

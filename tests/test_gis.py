@@ -185,6 +185,9 @@ def test_ensemble_store_scores_and_exports_maps_with_the_crs(tmp_path, capsys):
     assert main(["export", str(store), "--to", str(tmp_path / "asc"), "--format", "asc", "--members", "none"]) == 0
     assert (tmp_path / "asc" / "thickness_q50.prj").read_text() == t.crs
     assert not list((tmp_path / "asc").glob("*member*"))
+    assert main(["plot", str(store), "--out", str(tmp_path / "plots")]) == 0
+    assert (tmp_path / "plots" / "affected_exceedance.png").stat().st_size > 10_000     # over a hillshade
+    np.testing.assert_allclose(ds.thalweg_y.values[[0, -1]] - 300000.0, [2.5, 440.0])  # stored downhill
     assert main(["export", str(store), "--to", str(study_file)]) == 2      # a file, not a folder
     assert "--to must name a folder" in capsys.readouterr().err
     assert os.path.exists(store)

@@ -9,9 +9,10 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-# schema -> study -> parameters -> member inputs -> task -> store -> runner -> cli; status and scenes are leaves
-# that any module may use, and stats / plots read stores (statuses only) on the side
-ORDER = ["status", "scenes", "schema", "study", "params", "inputs", "cost", "task", "store", "runner", "stats", "plots", "cli"]
+# schema -> study -> parameters -> GIS files -> member inputs -> task -> store -> runner -> cli; status and scenes
+# are leaves that any module may use, and stats / plots / export read stores (statuses only) on the side
+ORDER = ["status", "scenes", "schema", "study", "params", "gis", "inputs", "cost", "task", "store", "runner", "stats",
+         "plots", "export", "cli"]
 
 
 def _imports(path: Path) -> list[tuple[int, str]]:

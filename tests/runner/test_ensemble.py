@@ -34,7 +34,9 @@ def test_local_cluster_store_matches_direct_simulation(mini_study, tmp_path):
     rep = run_study(study, out, workers=2, progress=False)
     assert rep.done == 6 and rep.failed == 0 and sorted(rep.computed) == list(range(6))
     ds = xr.open_zarr(out)
-    assert dict(ds.sizes) == {"member": 6, "y": 24, "x": 40, "gauge": 1, "gauge_time": 11}
+    sizes = dict(ds.sizes)
+    assert sizes.pop("thalweg_vertex") >= 2          # a DEM scene: the path its runout is measured along
+    assert sizes == {"member": 6, "y": 24, "x": 40, "gauge": 1, "gauge_time": 11}
     assert ds["thickness"].dims == ("member", "y", "x") and ds["thickness"].dtype == np.float32
     assert ds["phi_bed"].dims == ("member",) and ds["phi_bed"].attrs["units"] == "degree"
     for v in ("runout", "thickness", "max_depth", "deposit_area", "stop_time", "gauge_depth"):
