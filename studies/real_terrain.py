@@ -6,7 +6,7 @@ Runs ``studies/kot.toml``'s scene (plain Coulomb, mu = 0.5, the 5 m DEM with NOD
 AIMEC thalweg) with the solver's own stop rules, then the same to AvaFrame's stop time and with AvaFrame's stop
 rule (kinetic energy below 1 % of its peak), and three variants of the bed curvature: the diagonal-only tensor
 of the previous release (no twist term), none at all, and the normal curvature along the fall line from a
-smoother stencil.  "Off the path" is the affected area more than 150 m from ``path_aimec``: a flow that spills into a
+smoother stencil; last, AvaFrame's default friction mu = 0.155 on Kot and on an idealised parabola.  "Off the path" is the affected area more than 150 m from ``path_aimec``: a flow that spills into a
 neighbouring gully.  Every row is scored against AvaFrame's peak thickness (``avaframe_mu0.5/pft.asc``) and its
 runout measured along ``path_aimec`` the same way as AvaFrame's (``solver.thalweg``, peak thickness > 0.1 m).
 AvaFrame's own figures are from the data's README; its runout and area are recomputed here from its map.
@@ -31,6 +31,7 @@ from solver.deposit import path_summary
 from solver.skill import scores
 from solver.state import CXX, CXY, CYY
 from solver.terrain import _facet_curvature
+from solver.thalweg import Path as Thalweg
 from solver.thalweg import runout_along_path
 
 ROOT = Path(__file__).resolve().parent
@@ -134,7 +135,37 @@ def main(argv=None) -> int:
               f"{s['csi']:.3f} | {s['hss']:.3f} | {s['tpr']:.3f} |")
     if args.figure is not None:
         _figure(args.figure, t, path, ref_peak, results, thalweg_from_vector(args.data / "path" / "path_aimec.shp"))
+    if not args.quick:
+        _low_friction(scene, material, path, num["cfl"])
     return 0
+
+
+def _low_friction(scene, material, path, cfl):
+    """AvaFrame's default friction mu = 0.155 on Kot (Coulomb and Voellmy, xi = 4000 m/s^2) and on an idealised
+    parabola: the cases that did not finish before.  The parabola falls 1000 m over 2.5 km as
+    z = 1000 (1 - x / 2500)^2 onto a flat, 500 m wide, 5 m cells, a 200 x 200 m release 1 m deep, open edges."""
+    print("\n| mu = 0.155 | stop (s) | steps (redone) | CPU (s) | smallest step (s) | volume out | runout (m) | "
+          "peak speed (m/s) |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    phi = float(np.degrees(np.arctan(0.155)))
+    x = np.arange(0.0, 4000.0, 5.0) + 2.5
+    y = np.arange(-250.0, 250.0, 5.0) + 2.5
+    X, Y = np.meshgrid(x, y)
+    parabola = Terrain.from_dem(np.where(X < 2500.0, 1000.0 * (1.0 - X / 2500.0) ** 2, 0.0), dx=5.0)
+    cases = [("Kot, coulomb", scene, dataclasses.replace(material, phi_bed=phi), path),
+             ("Kot, voellmy xi = 4000", scene, dataclasses.replace(material, phi_bed=phi, rheology="voellmy",
+                                                                  xi=4000.0), path),
+             ("parabola, coulomb (4 km long)", Scene(parabola, np.where((X > 100) & (X < 300) & (np.abs(Y) < 100),
+                                                                        1.0, 0.0), boundary="open"),
+              dataclasses.replace(material, phi_bed=phi), Thalweg(np.array([[0.0, 0.0], [4000.0, 0.0]])))]
+    for label, sc, mat, pth in cases:
+        t0 = time.process_time()
+        r = simulate(sc, mat, 600.0, cfl=cfl, deposit_threshold=THRESHOLD)
+        cpu = time.process_time() - t0
+        run = path_summary(r, sc, THRESHOLD, THRESHOLD, pth)["runout_peak"]
+        dt_min = float(np.diff(np.concatenate([[0.0], r.history_time]))[:-1].min())
+        print(f"| {label} | {r.time:.1f} ({r.stop_reason}) | {r.steps} ({r.cfl_retries}) | {cpu:.1f} | {dt_min:.3f} | "
+              f"{r.mass_outflow / r.mass_initial:.3f} | {run:.0f} | {np.nanmax(r.max_speed):.1f} |")
 
 
 def _figure(path_png: Path, t, path, ref_peak, results, drawn):
