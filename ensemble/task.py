@@ -17,8 +17,8 @@ import solver
 from solver import simulate
 from solver._provenance import source_digest
 from solver.deposit import deposit_summary, path_summary
-from solver.skill import scores
 from solver.hydrograph import run_summary
+from solver.skill import scores
 
 from .inputs import build_member_inputs, member_path
 from .schema import PARAMETERS
@@ -166,8 +166,8 @@ def reference_footprint(study: Study, terrain) -> np.ndarray | None:
 
 
 def member_scores(study: Study, scene, affected: np.ndarray) -> dict:
-    """csi, hss, tpr, fpr of a member's affected cells against the study's reference footprint (map-area
-    weights; NODATA cells left out); NaN without a reference."""
+    """csi, hss, tpr, fpr of a member's affected cells against the study's reference footprint, counted in cells
+    (all of one map area on the regular grid; NODATA cells left out); NaN without a reference."""
     ref = reference_footprint(study, scene.terrain)
     if ref is None:
         return dict(csi=math.nan, hss=math.nan, tpr=math.nan, fpr=math.nan)

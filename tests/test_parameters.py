@@ -187,3 +187,28 @@ def test_varying_the_cell_size_needs_no_maps():
     with pytest.raises(ValueError, match="parameters.dx varies the grid"):
         _study({"dx": {"values": [0.25, 0.5]}}, design=dict(kind="grid"))
     assert _study({"dx": {"values": [0.25, 0.5]}}, design=dict(kind="grid"), outputs=dict(maps=[]))
+
+
+@pytest.mark.parametrize("scene, message", [
+    ('experiment = "usgs_flume_unconfined"\nthalweg = "path.shp"', "scene.thalweg belongs to a DEM scene"),
+    ('dem = "dem.asc"\nrelease_thickness = 1.0\nrelease_ellipse = { x = 1, y = 1, rx = 1, ry = 1, depth = 1 }',
+     "scene.release_thickness is the thickness of scene.release_polygons"),
+    ('dem = "dem.asc"\nrelease = "r.asc"\nrelease_polygons = "r.shp"', "got release, release_polygons"),
+    ('dem = "dem.asc"\nrelease = "r.asc"\noutside = "sea"', "outside"),
+])
+def test_gis_scene_fields_are_checked_when_the_study_loads(tmp_path, scene, message):
+    with pytest.raises(ValueError, match=message):
+        load_study(_write(tmp_path, f"[scene]\n{scene}\n"))
+
+
+def test_scene_files_are_relative_to_the_study_file(tmp_path, monkeypatch):
+    (tmp_path / "sub").mkdir()
+    p = tmp_path / "sub" / "s.toml"
+    p.write_text('name = "s"\n[scene]\ndem = "data/dem.asc"\nrelease_polygons = "/abs/r.gpkg"\n'
+                 'thalweg = "../path.gpkg"\n[score]\nreference = "ref.asc"\n')
+    monkeypatch.chdir(tmp_path)
+    s = load_study("sub/s.toml")
+    assert s.scene.dem == str(tmp_path / "sub" / "data" / "dem.asc")
+    assert s.scene.release_polygons == "/abs/r.gpkg"
+    assert s.scene.thalweg == str(tmp_path / "sub" / ".." / "path.gpkg")
+    assert s.score.reference == str(tmp_path / "sub" / "ref.asc")
