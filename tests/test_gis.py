@@ -191,3 +191,27 @@ def test_ensemble_store_scores_and_exports_maps_with_the_crs(tmp_path, capsys):
     assert main(["export", str(store), "--to", str(study_file)]) == 2      # a file, not a folder
     assert "--to must name a folder" in capsys.readouterr().err
     assert os.path.exists(store)
+
+
+def test_geotiff_dem_with_nodata_and_crs(tmp_path):
+    from rasterio.transform import Affine
+    z = north_slope()
+    path = tmp_path / "dem.tif"
+    with rasterio.open(path, "w", driver="GTiff", height=z.shape[0], width=z.shape[1], count=1, dtype="float32",
+                       crs=CRS, transform=Affine(DX, 0.0, 100000.0, 0.0, -DX, 300000.0 + z.shape[0] * DX),
+                       nodata=-9999.0) as dst:
+        dst.write(np.where(np.isfinite(z), z, -9999.0).astype(np.float32)[::-1], 1)
+    from solver import Terrain
+    t = Terrain.from_file(path)
+    np.testing.assert_array_equal(t.valid_mask, np.isfinite(z))
+    np.testing.assert_allclose(t.z[t.valid_mask], z[np.isfinite(z)], rtol=1e-6)
+    assert t.x[0] == 100002.5 and t.y[0] == 300002.5 and rasterio.crs.CRS.from_wkt(t.crs).to_epsg() == 31287
+
+
+def test_vector_files_without_the_geo_extra_say_what_to_install(tmp_path, monkeypatch):
+    import sys
+    study = load_study(make_case(tmp_path / "case"))
+    monkeypatch.setitem(sys.modules, "pyogrio", None)        # as if not installed
+    with pytest.raises(ValueError, match=r"scene.release_polygons: reading vector files needs the optional geo "
+                                         r"extra \(pip install '.\[geo\]'\)"):
+        member_scene(study, {})
