@@ -316,6 +316,16 @@ def _read_asc(path):
     return a, x, y
 
 
+def _first_shape(path):
+    """Vertices of the first line, or of the first polygon's outer ring, of a vector file (the geo extra)."""
+    pyogrio = pytest.importorskip("pyogrio", reason="reading shapefiles needs the geo extra")
+    shapely = pytest.importorskip("shapely", reason="reading shapefiles needs the geo extra")
+    geom = shapely.from_wkb(pyogrio.raw.read(path)[2][0])
+    if geom.geom_type == "MultiPolygon":
+        geom = geom.geoms[0]
+    return np.asarray((geom.exterior if geom.geom_type == "Polygon" else geom).coords)[:, :2]
+
+
 def _inside(poly, px, py):
     """Even-odd ray casting of points against a polygon ring (numpy, no GIS library)."""
     a, b = poly, np.roll(poly, -1, axis=0)
@@ -328,9 +338,8 @@ def _inside(poly, px, py):
 def test_kot_runout_along_path_aimec_matches_avaframe():
     if not KOT.is_dir():
         pytest.skip(f"the shared AvaFrame Kot data are not here ({KOT.resolve()})")
-    shapefile = pytest.importorskip("shapefile", reason="reading path_aimec.shp needs pyshp")
     pft, x, y = _read_asc(KOT / "avaframe_mu0.5" / "pft.asc")
-    path = Path(np.asarray(shapefile.Reader(str(KOT / "path" / "path_aimec.shp")).shapes()[0].points))
+    path = Path(_first_shape(KOT / "path" / "path_aimec.shp"))
     tol = 5.0 * math.sqrt(2)                                     # one cell diagonal: both sample cell centres
     r01 = runout_along_path(pft, x, y, path, 0.1)
     r1 = runout_along_path(pft, x, y, path, 1.0)
@@ -340,8 +349,7 @@ def test_kot_runout_along_path_aimec_matches_avaframe():
     assert abs(r01["affected_area"] / 1e4 - 11.85) <= 0.006 and abs(r1["affected_area"] / 1e4 - 6.17) <= 0.006
 
     z, _, _ = _read_asc(KOT / "dem_5m.asc")
-    rel = shapefile.Reader(str(KOT / "release" / "relKot.shp")).shapes()[0]
-    ring = np.asarray(rel.points[:rel.parts[1] if len(rel.parts) > 1 else None])
+    ring = _first_shape(KOT / "release" / "relKot.shp")
     gx, gy = np.meshgrid(x, y)
     released = _inside(ring, gx.ravel(), gy.ravel()).reshape(z.shape)
     z_top, s_top, _, _ = release_top(released.astype(float), z, x, y, path)
