@@ -74,6 +74,21 @@ def same_crs(a: str, b: str) -> bool:
     return ea is not None and ea == eb
 
 
+def declared_crs(given: str, found: str, field: str = "scene.crs") -> str:
+    """The CRS a study declares for its DEM, as WKT where rasterio can parse it: refused where the DEM's own file
+    names another one."""
+    try:
+        from rasterio.crs import CRS
+        wkt = CRS.from_user_input(given).to_wkt()
+    except ImportError:
+        wkt = given
+    except Exception:
+        raise ValueError(f"{field}: {given!r} is not a coordinate reference system (give 'EPSG:n' or WKT)") from None
+    if found and not same_crs(found, wkt):
+        raise ValueError(f"{field}: {given!r} differs from the CRS the DEM's own file names; remove scene.crs")
+    return found or wkt
+
+
 def _centres(terrain: Terrain):
     return np.meshgrid(terrain.x, terrain.y)
 

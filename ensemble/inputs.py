@@ -3,6 +3,7 @@ numerics), and the small version of it that compiles the kernels a study needs b
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -60,6 +61,9 @@ def _scene(study: Study, dx, volume_scale) -> Scene:
     else:
         spec = study.scene
         terrain = Terrain.from_file(spec.dem, dx=spec.dem_dx)
+        if spec.crs is not None:
+            from .gis import declared_crs
+            terrain = dataclasses.replace(terrain, crs=declared_crs(spec.crs, terrain.crs))
         if dx is not None and not math.isclose(dx, terrain.dx):
             raise ValueError(f"numerics.dx = {dx} differs from the DEM's cell size {terrain.dx}; resample the DEM")
         walls = None

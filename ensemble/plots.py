@@ -41,7 +41,8 @@ def plot_all(ds: xr.Dataset, out: Path, threshold: float | None = None) -> list[
         crs = "" if "crs" not in ds.variables else " (map, " + _crs_name(ds) + ")"
         ax.set_xlabel("x (m)" + crs)
         ax.set_ylabel("y (m)")
-        ax.set_title(f"{what} exceedance probability over {ok.sizes['member']} members ({background})", fontsize=9)
+        ax.set_title(f"{what} exceedance probability, {ok.sizes['member']} members\n({background})", fontsize=9)
+        ax.tick_params(axis="x", labelrotation=30)
         made.append(out / png)
         fig.savefig(made[-1], dpi=110)
         plt.close(fig)

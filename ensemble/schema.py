@@ -278,7 +278,7 @@ def spec_bounds(spec) -> list[float]:
 # the [scene] fields that name files: a relative path is taken relative to the study file
 SCENE_FILES = ("dem", "release", "release_polygons", "walls", "thalweg")
 RELEASES = ("release", "release_ellipse", "release_polygons")
-DEM_ONLY = ("release_thickness", "walls", "thalweg", "corridor")
+DEM_ONLY = ("release_thickness", "walls", "thalweg", "corridor", "crs")
 
 
 class SceneSpec(_Strict):
@@ -294,6 +294,7 @@ class SceneSpec(_Strict):
     thalweg: str | None = None               # the line runout is measured along (default: steepest descent)
     corridor: float | None = Field(default=None, gt=0)    # m either side of the thalweg that counts for runout
     outside: Literal["outflow", "wall"] = "outflow"       # the DEM's NODATA cells: mass leaves there, or walls
+    crs: str | None = Field(default=None, min_length=1)  # the DEM's CRS ("EPSG:31287" or WKT) where its file has none
     boundary: Literal["wall", "open"] = "open"
 
     @model_validator(mode="after")

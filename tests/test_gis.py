@@ -215,3 +215,16 @@ def test_vector_files_without_the_geo_extra_say_what_to_install(tmp_path, monkey
     with pytest.raises(ValueError, match=r"scene.release_polygons: reading vector files needs the optional geo "
                                          r"extra \(pip install '.\[geo\]'\)"):
         member_scene(study, {})
+
+
+def test_a_dem_without_a_prj_takes_the_crs_the_study_declares(tmp_path):
+    study_file = make_case(tmp_path / "case")
+    (tmp_path / "case" / "data" / "dem.prj").unlink()
+    assert member_scene(load_study(study_file), {}).terrain.crs == ""
+    study_file.write_text(study_file.read_text().replace("[scene]\n", '[scene]\ncrs = "EPSG:31287"\n'))
+    t = member_scene(load_study(study_file), {}).terrain
+    assert rasterio.crs.CRS.from_wkt(t.crs).to_epsg() == 31287
+    write_ascii_grid(tmp_path / "case" / "data" / "dem.asc", north_slope(), dx=DX, x0=100000.0, y0=300000.0,
+                     crs=rasterio.crs.CRS.from_epsg(4326).to_wkt())
+    with pytest.raises(ValueError, match="scene.crs: 'EPSG:31287' differs from the CRS the DEM's own file names"):
+        member_scene(load_study(study_file), {})
