@@ -165,6 +165,9 @@ def test_ensemble_store_scores_and_exports_maps_with_the_crs(tmp_path, capsys):
     import xarray as xr
     ds = xr.open_zarr(store)
     assert ds.crs.attrs["crs_wkt"] == t.crs and ds.max_depth.attrs["grid_mapping"] == "crs"
+    rioxarray = pytest.importorskip("rioxarray")           # the geo extra: rioxarray reads the CF grid mapping
+    assert rioxarray is not None and ds.max_depth.rio.crs.to_epsg() == 31287
+    assert ds.max_depth.rio.bounds() == (100000.0, 300000.0, 100000.0 + 24 * DX, 300000.0 + 90 * DX)
     m0 = int(np.flatnonzero(ds.phi_bed.values == 24.0)[0])
     assert float(ds.csi[m0]) == 1.0 and float(ds.hss[m0]) == 1.0 and float(ds.fpr[m0]) == 0.0
     m1 = 1 - m0
