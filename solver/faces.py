@@ -137,11 +137,17 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
                 fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
                 return fh, fn, ft, fl, 1.0, s, hold
         return fh, fn, ft, fl, 0.0, s, NOT_HELD
-    # an open edge is never closed: what moves towards it leaves
+    # an open edge is never closed: what moves towards it leaves.  A wall carries no mass: the mirror state's
+    # mass flux is zero only to round-off (HLLC's star depth of two equal states), and what crossed a wall would be
+    # lost, the wall keeping its state
     if inL:
         ug = unL if open_hi and unL > 0.0 else -unL
         fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hL, ug, utL, lamL, kgL, h_dry)
-        return fh, fn, ft, fl, 0.0 if open_hi else 1.0, s, NOT_HELD
+        if open_hi:
+            return fh, fn, ft, fl, 0.0, s, NOT_HELD
+        return 0.0, fn, 0.0, 0.0, 1.0, s, NOT_HELD
     ug = unR if open_lo and unR < 0.0 else -unR
     fh, fn, ft, fl, s = hllc(hR, ug, utR, lamR, kgR, hR, unR, utR, lamR, kgR, h_dry)
-    return fh, fn, ft, fl, 0.0 if open_lo else 1.0, s, NOT_HELD
+    if open_lo:
+        return fh, fn, ft, fl, 0.0, s, NOT_HELD
+    return 0.0, fn, 0.0, 0.0, 1.0, s, NOT_HELD

@@ -216,7 +216,9 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
     # side (an open edge lets out what moves towards it)
     edge = (onlyL & open_hi & (idx == n - 1)) | (onlyR & open_lo & (idx == 0))
     contact = is_held & ((held != HELD_BOTH) | ((L["h"] > h_dry) & (R["h"] > h_dry)))
-    fc = np.where(contact | ((onlyL | onlyR) & ~edge), 1.0, 0.0)
+    wall_face = (onlyL | onlyR) & ~edge
+    fc = np.where(contact | wall_face, 1.0, 0.0)
+    fh, ft, fl = (np.where(wall_face, 0.0, a) for a in (fh, ft, fl))     # a wall carries no mass
     s = np.where(held == HELD_RIGHT, np.maximum(s_held, swL),
                  np.where(held == HELD_LEFT, np.maximum(s_held, swR), np.where(is_held, s_held, s)))
     none = ~inL & ~inR

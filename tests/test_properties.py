@@ -93,11 +93,9 @@ def test_a_uniform_layer_on_a_plane_flatter_than_its_friction_stays_at_rest(thet
     mat = _material(rheology, phi, 0.0, "switching", 500.0)
     r = simulate(Scene(t, h0), mat, 1.0, order=order, stop_at_rest=False, max_steps=400)
     assert np.all(r.u == 0.0) and np.all(r.v == 0.0)
-    # the layer fills the box wall to wall: the first step may move an ulp of depth between the wall cells (found
-    # by this test, left in docs/reliability.md), and from then on nothing changes
-    np.testing.assert_allclose(r.depth, h0, rtol=4e-16, atol=0)
-    first = simulate(Scene(t, h0), mat, 1.0, order=order, stop_at_rest=False, max_steps=1)
-    np.testing.assert_array_equal(r.depth, first.depth)
+    # wall to wall: before walls carried no mass by construction, the mirror state's round-off moved an ulp of
+    # depth through them in the first step (found by this test)
+    np.testing.assert_array_equal(r.depth, h0)
     rest = simulate(Scene(t, h0), mat, 1.0, order=order)
     assert rest.stop_reason == "at_rest" and rest.steps <= 2
 
