@@ -84,12 +84,26 @@ def member_path(study: Study, scene: Scene):
     t = scene.terrain
     if t.frame != "map":
         return None
+    released = scene.depth > 0.0
+    j, i = np.unravel_index(np.argmax(np.where(released, t.z, -np.inf)), t.shape)
+    # every member of a study has the same path: read or walked once per process (the runner's checks, the store's
+    # template and each member on a worker asked for it anew)
+    key = (study.scene.dem, study.scene.thalweg, study.scene.walls, t.shape, float(t.x[0]), float(t.y[0]), t.crs,
+           float(t.z.sum()), int(np.count_nonzero(scene.walls)), int(j), int(i))
+    if key not in _PATHS:
+        _PATHS.clear()
+        _PATHS[key] = _path(study, scene, t, j, i)
+    return _PATHS[key]
+
+
+_PATHS: dict = {}
+
+
+def _path(study: Study, scene: Scene, t: Terrain, j: int, i: int):
     if study.scene.thalweg is not None:
         from .gis import thalweg_from_vector
         return thalweg_from_vector(study.scene.thalweg, t)
     from solver.thalweg import descent_path
-    released = scene.depth > 0.0
-    j, i = np.unravel_index(np.argmax(np.where(released, t.z, -np.inf)), t.shape)
     try:
         return descent_path(t.z, t.x, t.y, (t.x[i], t.y[j]), valid=t.valid_mask & ~scene.walls)
     except ValueError as exc:

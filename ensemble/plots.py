@@ -101,15 +101,21 @@ def _background(ax, ds) -> str:
         return "no bed"
     z = ds.elevation.values.astype(float)
     if "thalweg_x" in ds.coords:
-        from matplotlib.colors import LightSource
         dx = float(ds.x[1] - ds.x[0]) if ds.x.size > 1 else 1.0
         dy = float(ds.y[1] - ds.y[0]) if ds.y.size > 1 else dx
-        filled = np.where(np.isfinite(z), z, np.nanmin(z))
-        shade = LightSource(azdeg=315, altdeg=45).hillshade(filled, dx=dx, dy=dy)
-        ax.pcolormesh(ds.x, ds.y, np.where(np.isfinite(z), shade, np.nan), cmap="gray", shading="auto")
+        ax.pcolormesh(ds.x, ds.y, hillshade(z, dx, dy), cmap="gray", shading="auto")
         return "over a hillshade of the DEM"
     ax.contour(ds.x, ds.y, z, levels=15, colors="0.6", linewidths=0.5)
     return "grey: bed contours"
+
+
+def hillshade(z: np.ndarray, dx: float, dy: float) -> np.ndarray:
+    """Hillshade in [0, 1] of elevations ``z[j, i]`` (j northwards) lit from the north-west, NaN where z is NaN
+    (NODATA)."""
+    from matplotlib.colors import LightSource
+    ok = np.isfinite(z)
+    shade = LightSource(azdeg=315, altdeg=45).hillshade(np.where(ok, z, np.nanmin(z)), dx=dx, dy=dy)
+    return np.where(ok, shade, np.nan)
 
 
 def _crs_name(ds) -> str:

@@ -94,9 +94,7 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         if r.stop_reason == "wall_time":
             raise TimeoutError(f"numerics.wall_time_limit = {num['wall_time_limit']:g} s reached at t = "
                                f"{r.time:.4g} s of t_end = {num['t_end']:g} s after {r.steps} steps")
-        vol0 = scene.depth * t.cell_area
-        release_x = float((vol0.sum(axis=0) * t.x).sum() / vol0.sum())
-        s = deposit_summary(r, t, threshold, origin_x=release_x)
+        s = deposit_summary(r, t, threshold)     # runout and travel angle come from path_summary
         peak_threshold = study.outputs.peak_threshold or threshold
         along = path_summary(r, scene, threshold, peak_threshold, member_path(study, scene), study.scene.corridor)
         skill = member_scores(study, scene, r.max_depth > peak_threshold)

@@ -35,19 +35,30 @@ def deposit_summary(result, terrain, threshold: float, origin_x: float | None = 
     total = vol.sum()
     cx = float((vol.sum(axis=0) * terrain.x).sum() / total)
     cy = float((vol.sum(axis=1) * terrain.y).sum() / total)
-    runout = float(terrain.x[cols[-1]] + 0.5 * dx)
+    runout, travel_angle = _distal_along_x(dep, terrain, origin_x)
     out.update(runout=runout, rear=float(terrain.x[cols[0]] - 0.5 * dx),
                length=float((cols[-1] - cols[0] + 1) * dx), width=float((rows[-1] - rows[0] + 1) * dy),
-               area=float(area[dep].sum()), centroid_x=cx, centroid_y=cy)
-    jd, idist = np.argwhere(dep)[np.argmax(np.argwhere(dep)[:, 1])]
-    if origin_x is not None:
-        i0 = int(np.argmin(np.abs(terrain.x - origin_x)))
-        drop = terrain.z[jd, i0] - terrain.z[jd, idist]
-        run = terrain.horizontal[jd, idist] - terrain.horizontal[jd, i0]
-        out["travel_angle"] = float(math.degrees(math.atan2(drop, run))) if run > 0 else math.nan
-    else:
-        out["travel_angle"] = math.nan
+               area=float(area[dep].sum()), centroid_x=cx, centroid_y=cy, travel_angle=travel_angle)
     return out
+
+
+def _distal_along_x(hit, terrain, origin_x: float | None) -> tuple[float, float]:
+    """``(runout, travel_angle)`` of the cells ``hit`` along the grid's x axis: the distal edge of the farthest
+    column, and the angle (degrees) of drop over horizontal run from the cell nearest ``origin_x`` (the release
+    centroid) to the first hit cell of that column, in the same row.  NaN where nothing is hit; the angle NaN
+    without an origin or where the run is not positive."""
+    cols = np.flatnonzero(hit.any(axis=0))
+    if not cols.size:
+        return math.nan, math.nan
+    i = cols[-1]
+    runout = float(terrain.x[i] + 0.5 * terrain.dx)
+    if origin_x is None or not math.isfinite(origin_x):
+        return runout, math.nan
+    j = int(np.flatnonzero(hit[:, i])[0])
+    i0 = int(np.argmin(np.abs(terrain.x - origin_x)))
+    drop = terrain.z[j, i0] - terrain.z[j, i]
+    run = terrain.horizontal[j, i] - terrain.horizontal[j, i0]
+    return runout, float(math.degrees(math.atan2(drop, run))) if run > 0 else math.nan
 
 
 def front_position(depth, terrain, threshold: float) -> float:
@@ -95,20 +106,9 @@ def path_summary(result, scene, threshold: float, peak_threshold: float, path=No
         return out
     vol0 = scene.depth * t.cell_area
     x0 = float((vol0.sum(axis=0) * t.x).sum() / vol0.sum()) if vol0.sum() > 0 else math.nan
-    i0 = int(np.argmin(np.abs(t.x - x0))) if math.isfinite(x0) else 0
     out = {}
     for key, field, thr in (("", result.depth, threshold), ("_peak", peak, peak_threshold)):
         hit = (field > thr) & valid
-        cols = np.flatnonzero(hit.any(axis=0))
-        if not cols.size or not math.isfinite(x0):
-            out["runout" + key], out["travel_angle" + key] = math.nan, math.nan
-        else:
-            i = cols[-1]
-            j = int(np.flatnonzero(hit[:, i])[0])
-            drop = t.z[j, i0] - t.z[j, i]
-            run = t.horizontal[j, i] - t.horizontal[j, i0]
-            out["runout" + key] = float(t.x[i] + 0.5 * t.dx)
-            out["travel_angle" + key] = float(math.degrees(math.atan2(drop, run))) if run > 0 else math.nan
-        if key:
-            out["affected_area"] = float(np.count_nonzero((peak > thr) & valid) * t.dx * t.dy)
+        out["runout" + key], out["travel_angle" + key] = _distal_along_x(hit, t, x0)
+    out["affected_area"] = float(np.count_nonzero(hit) * t.dx * t.dy)      # hit: the peak depth's, the last
     return out

@@ -566,9 +566,8 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
 
 @njit(parallel=True, **_JIT)
 def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, turb, h_dry, h_tol,
-              h_film,
-              open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse, tracer, strain_k, dt_prev,
-              dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y, keep_mass_flux, mfx, mfy):
+              h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse, tracer, strain_k,
+              dt_prev, dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y, keep_mass_flux, mfx, mfy):
     """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
 
     The box is cut into strips of TW columns and each strip into ``nthreads`` blocks of rows, one task each.

@@ -78,8 +78,8 @@ class FirstOrder(_Stepper):
         s, q, p = self.setup, self.state, self
         j0, j1, i0, i1 = box
         step_rows(q.q, p.qn, q.lam, q.kap, p.kap_next, p.static, s.k_act, s.k_pass, s.mode, s.tanphi,
-                  s.sin_phi_int, s.visc, s.turb, s.h_dry, s.h_tol, s.h_film, s.open_x[0], s.open_x[1], s.open_y[0], s.open_y[1],
-                  s.do_y, s.curvature, s.transverse, s.tracer, s.k_strain, q.dt_prev, dt, j0, j1, i0, i1,
+                  s.sin_phi_int, s.visc, s.turb, s.h_dry, s.h_tol, s.h_film, s.open_x[0], s.open_x[1], s.open_y[0],
+                  s.open_y[1], s.do_y, s.curvature, s.transverse, s.tracer, s.k_strain, q.dt_prev, dt, j0, j1, i0, i1,
                   numba.get_num_threads(), p.stats_t, p.rate_y_t, p.stats, p.rate_y, p.keep_mass_flux, p.mfx, p.mfy)
         st = p.stats[j0:j1]
         rate = float(st[:, ST_RATE_X].max()) + (float(p.rate_y[j0:j1 + 1].max()) if s.do_y else 0.0)
@@ -174,8 +174,8 @@ class SecondOrder(_Stepper):
         s, p = self.setup, self
         j0, j1, i0, i1 = box
         update(q0, qs, qn, a, dt, p.F, p.G, s.aux, s.fx, s.fy, s.wall, self.state.lam, self.state.kap, p.kg, p.P,
-               s.tanphi, s.sin_phi_int, s.visc, s.turb, s.h_dry, s.h_tol, s.h_film, sources, s.do_y, s.curvature, s.transverse,
-               s.tracer, max(1.0, s.k_pass), j0, j1, i0, i1, p.stats)
+               s.tanphi, s.sin_phi_int, s.visc, s.turb, s.h_dry, s.h_tol, s.h_film, sources, s.do_y, s.curvature,
+               s.transverse, s.tracer, max(1.0, s.k_pass), j0, j1, i0, i1, p.stats)
         return float(p.stats[j0:j1, ST_HMIN].min()) >= 0.0
 
     def advance(self, box, dt: float, fluxes_known: bool = False):

@@ -390,11 +390,11 @@ def descent_path(z, x, y, start_xy, valid=None, tail: float | None = None) -> Pa
 
     Limits: a deposit that turns on the flat, or runs up a counter-slope, is measured along that straight line."""
     z = np.asarray(z, dtype=float)
-    dx, _ = _grid(z.shape, x, y, "z")
+    dx, dy = _grid(z.shape, x, y, "z")
     p = steepest_descent_path(z, x, y, start_xy, valid)
     x, y = np.asarray(x, float), np.asarray(y, float)
     ii = np.rint((p.xy[:, 0] - x[0]) / dx).astype(int)
-    jj = np.rint((p.xy[:, 1] - y[0]) / (y[1] - y[0] if y.size > 1 else dx)).astype(int)
+    jj = np.rint((p.xy[:, 1] - y[0]) / dy).astype(int)
     zv = z[jj, ii]
     drops = np.diff(zv) < 0.0
     k = len(zv) - 1 if drops.all() else int(np.argmin(drops))       # last vertex reached by a real descent

@@ -6,8 +6,8 @@ Runs ``studies/kot.toml``'s scene (plain Coulomb, mu = 0.5, the 5 m DEM with NOD
 AIMEC thalweg) with the solver's own stop rules, then the same to AvaFrame's stop time and with AvaFrame's stop
 rule (kinetic energy below 1 % of its peak), and three variants of the bed curvature: the diagonal-only tensor
 of the previous release (no twist term), none at all, and the normal curvature along the fall line from a
-smoother stencil; last, AvaFrame's default friction mu = 0.155 on Kot and on an idealised parabola.  "Off the path" is the affected area more than 150 m from ``path_aimec``: a flow that spills into a
-neighbouring gully.  Every row is scored against AvaFrame's peak thickness (``avaframe_mu0.5/pft.asc``) and its
+smoother stencil; last, AvaFrame's default friction mu = 0.155 on Kot and on an idealised parabola.  "Off the
+path" is the affected area more than 150 m from ``path_aimec``: a flow that spills into a neighbouring gully.  Every row is scored against AvaFrame's peak thickness (``avaframe_mu0.5/pft.asc``) and its
 runout measured along ``path_aimec`` the same way as AvaFrame's (``solver.thalweg``, peak thickness > 0.1 m).
 AvaFrame's own figures are from the data's README; its runout and area are recomputed here from its map.
 Timings are CPU seconds of the solver call on this machine, compile time excluded (a warm-up run first).
@@ -24,6 +24,7 @@ import numpy as np
 
 from ensemble.gis import thalweg_from_vector
 from ensemble.inputs import build_member_inputs, member_path
+from ensemble.plots import hillshade
 from ensemble.study import load_study
 from ensemble.task import member_scores
 from solver import Scene, Terrain, simulate
@@ -172,14 +173,12 @@ def _figure(path_png: Path, t, path, ref_peak, results, drawn):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.colors import LightSource
-    z = np.where(t.valid_mask, t.z, np.nan)
-    shade = LightSource(azdeg=315, altdeg=45).hillshade(np.nan_to_num(z, nan=np.nanmin(z)), dx=t.dx, dy=t.dy)
+    shade = hillshade(np.where(t.valid_mask, t.z, np.nan), t.dx, t.dy)
     extent = (t.x[0] - t.dx / 2, t.x[-1] + t.dx / 2, t.y[0] - t.dy / 2, t.y[-1] + t.dy / 2)
     keys = [k for k in results if "before" in k or "own" in k or "no curvature" in k]
     fig, axes = plt.subplots(1, len(keys), figsize=(4.2 * len(keys), 5.2), sharey=True)
     for ax, key in zip(np.atleast_1d(axes), keys):
-        ax.imshow(np.where(t.valid_mask, shade, np.nan), cmap="gray", origin="lower", extent=extent)
+        ax.imshow(shade, cmap="gray", origin="lower", extent=extent)
         mine = results[key].max_depth > THRESHOLD
         theirs = ref_peak > THRESHOLD
         rgba = np.zeros(t.shape + (4,))
