@@ -127,7 +127,7 @@ def _has_rasterio() -> bool:
     return True
 
 
-EXIT_FAILED_MEMBERS = 3         # runout run: the run finished, and the store holds failed members
+EXIT_FAILED_MEMBERS = 3         # runout run: the run finished, and the store holds members not done
 
 
 def _run(args) -> int:
@@ -144,18 +144,23 @@ def _run(args) -> int:
     rep = run_study(study, args.out, workers=args.workers, scheduler=args.scheduler, limit=args.members,
                     retry_failed=args.retry_failed, batch=args.batch, fresh=args.fresh,
                     accept_cost=args.accept_cost)
-    print(f"{study.name}: computed {len(rep.computed)} members ({rep.done} done, {rep.failed} failed), "
+    counts = ", ".join(f"{n} {k}" for k, n in rep.counts.items() if n or k in ("done", "failed"))
+    print(f"{study.name}: computed {len(rep.computed)} members ({counts or '0 done, 0 failed'}), "
           f"skipped {rep.skipped} already stored; {rep.wall:.1f} s wall on {rep.workers} workers "
           f"(+{rep.setup:.1f} s to prepare them), "
           f"{rep.members_per_minute:.1f} members/min, {100 * rep.overhead_fraction:.1f} % of worker time "
           f"outside the solver ({100 * rep.idle_fraction:.1f} % outside any task: scheduling, writes, idle tail)")
     print(f"results: {args.out}  (runout open {args.out}; xarray.open_zarr({str(args.out)!r}))")
     from .store import open_status
+    from .stats import STATUSES
     status = open_status(args.out)[1]
-    failed = int((status == 2).sum())
-    if failed:
-        print(f"runout: {failed} of {status.size} members failed (runout open {args.out} lists them with their "
-              f"reasons; runout run ... --retry-failed runs them again)", file=sys.stderr)
+    not_done = {name: int((status == code).sum()) for code, name in enumerate(STATUSES) if name not in
+                ("pending", "done")}
+    if any(not_done.values()):
+        what = ", ".join(f"{n} {k}" for k, n in not_done.items() if n)
+        print(f"runout: {sum(not_done.values())} of {status.size} members are not done ({what}; runout open "
+              f"{args.out} lists them with their reasons; runout run ... --retry-failed runs them again)",
+              file=sys.stderr)
         return EXIT_FAILED_MEMBERS
     return 0
 
@@ -191,12 +196,12 @@ def _open(args) -> int:
         return 0
     print(summary(ds))
     t = table(ds)
-    failed = t[t.status == "failed"]
+    failed = t[t.status.isin(["failed", "invalid", "unstable"])]
     shown = 20
-    for i, reason in failed.reason.iloc[:shown].items():
-        print(f"  failed member {i}: {one_line(reason)}")
+    for i, row in failed.iloc[:shown].iterrows():
+        print(f"  {row.status} member {i}: {one_line(row.reason)}")
     if len(failed) > shown:
-        print(f"  ... and {len(failed) - shown} more failed members (runout open {args.store} --csv FILE lists "
+        print(f"  ... and {len(failed) - shown} more members not done (runout open {args.store} --csv FILE lists "
               f"every member with its reason)")
     return 0
 
@@ -285,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_scene)
     r = sub.add_parser("run", help="run (or resume) an ensemble study into a zarr store",
                        epilog="exit status: 0 every member done; 2 bad input (nothing run or changed); 3 the run "
-                              "finished and the store holds failed members; 130 interrupted")
+                              "finished and the store holds members not done (failed, invalid or unstable); 130 interrupted")
     r.add_argument("study", help="study file (TOML)")
     r.add_argument("--out", required=True, help="results store (RESULTS.zarr)")
     r.add_argument("--workers", type=int, default=None, help="local workers (default: all cores)")

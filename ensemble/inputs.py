@@ -28,7 +28,8 @@ def member_scene(study: Study, values: dict[str, float]) -> Scene:
     """The scene of one member: the registered experiment's at the member's cell size, or the DEM with its
     release; depths times ``volume_scale``.  Raises ValueError where the release puts no material on the grid
     (an ellipse off the DEM, a raster with no positive depth): every member would be 'done' with nothing moved."""
-    sc = _scene(study, study.member_numerics(values)["dx"], values.get("volume_scale", 1.0))
+    sc = _scene(study, study.member_numerics(values)["dx"], values.get("volume_scale", 1.0),
+                study.member_scene_values(values))
     if not sc.volume > 0.0:
         what = ("scene.release_ellipse " + str(study.scene.release_ellipse) if study.scene.release_ellipse
                 else f"scene.release {study.scene.release}" if study.scene.release else "the scene")
@@ -54,10 +55,10 @@ def _release(study: Study, terrain: Terrain) -> np.ndarray:
     return e["depth"] * np.clip(1.0 - r2, 0.0, None)
 
 
-def _scene(study: Study, dx, volume_scale) -> Scene:
+def _scene(study: Study, dx, volume_scale, built_with: dict) -> Scene:
     src = study.scene_source()
     if src is not None:
-        sc = src.scene(dx)
+        sc = src.scene(dx, **built_with)
     else:
         spec = study.scene
         terrain = Terrain.from_file(spec.dem, dx=spec.dem_dx)
@@ -134,7 +135,8 @@ def warm_up_inputs(study: Study, values: dict[str, float]):
     while k > 1 and coarse is None:
         try:
             if src is not None:
-                coarse = _scaled(src.scene(t.dx * k), values.get("volume_scale", 1.0))
+                coarse = _scaled(src.scene(t.dx * k, **study.member_scene_values(values)),
+                                 values.get("volume_scale", 1.0))
             else:
                 z = np.where(t.valid_mask, t.z, np.nan)[::k, ::k]
                 h = scene.depth[::k, ::k]

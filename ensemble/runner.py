@@ -16,7 +16,7 @@ import sys
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -26,9 +26,11 @@ from solver.simulation import check_gauges
 from . import cost, store
 from .inputs import member_path, member_scene, warm_up_inputs
 from .params import member_hash, members, varied
-from .status import STATUS_DONE, STATUS_FAILED
+from .status import STATUS_DONE, STATUS_FAILED, STATUS_INVALID, STATUS_MEANINGS, STATUS_UNSTABLE
 from .study import Study
 from .task import failed_member, reference_footprint, run_member, solver_version
+
+NOT_DONE = (STATUS_FAILED, STATUS_INVALID, STATUS_UNSTABLE)     # stored with a reason; --retry-failed runs again
 
 COMPILING = "compiling solver kernels (first run only, cached afterwards) ..."
 COLD_AFTER = 2.0        # s: a warm-up still running after this long is compiling (loading the cache: ~0.4 s)
@@ -45,6 +47,7 @@ class RunReport:
     task_time: float
     workers: int
     setup: float = 0.0      # s: cluster start-up excluded, workers loading the numba cache and the study
+    counts: dict = field(default_factory=dict)     # status name -> members computed in this run
 
     @property
     def overhead_fraction(self) -> float:
@@ -292,7 +295,7 @@ def _run_locked(study, out, workers, remote, retry_failed, batch, progress, tabl
         same = stored_hash[i] == hashes[i]
         if status[i] == STATUS_DONE and same:
             skipped += 1
-        elif status[i] == STATUS_FAILED and same and not retry_failed:
+        elif status[i] in NOT_DONE and same and not retry_failed:
             skipped += 1
         else:
             todo.append(i)
@@ -314,6 +317,7 @@ def _run_locked(study, out, workers, remote, retry_failed, batch, progress, tabl
     t_setup = time.perf_counter()
     run_id = f"{time.time():.6f}-{os.getpid()}"
     computed, n_done, n_failed, solver_time, task_time = [], 0, 0, 0.0, 0.0
+    counts = dict.fromkeys(STATUS_MEANINGS.split()[1:], 0)
     t0, nw = None, 0
     try:
         nw = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
@@ -370,7 +374,9 @@ def _run_locked(study, out, workers, remote, retry_failed, batch, progress, tabl
                 store.log_run(out, dict(run=run_id, member=i, status=int(ds1["status"].values[0])))
                 computed.append(i)
                 task_time += float(ds1.attrs.get("task_wall_time", 0.0))
-                if int(ds1["status"].values[0]) == STATUS_DONE:
+                code = int(ds1["status"].values[0])
+                counts[STATUS_MEANINGS.split()[code]] += 1
+                if code == STATUS_DONE:
                     n_done += 1
                     solver_time += float(ds1["wall_time"].values[0])
                 else:
@@ -391,4 +397,4 @@ def _run_locked(study, out, workers, remote, retry_failed, batch, progress, tabl
         client.close()
         if cluster is not None:
             cluster.close()
-    return RunReport(computed, n_done, n_failed, skipped, wall, solver_time, task_time, nw, setup)
+    return RunReport(computed, n_done, n_failed, skipped, wall, solver_time, task_time, nw, setup, counts)

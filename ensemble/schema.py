@@ -140,13 +140,24 @@ def _numerics_parameters() -> list[Parameter]:
 
 VOLUME_SCALE = Parameter("volume_scale", "scene", "1", 1e-3, 1e3, "factor on the released volume (depths scaled)",
                          1.0)
+# what a built-in scene may take to build itself (it lists them in its ``scene_parameters``; the stress scene takes
+# them all): a study refuses one its scene does not take
+SCENE_PARAMETERS = (
+    Parameter("slope", "scene", "degree", 0.0, 80.0, "slope of the scene's plane (scenes that take it)"),
+    Parameter("release_depth", "scene", "m", 1e-9, 1e4, "deepest release depth, normal to the bed (scenes that "
+              "take it)"),
+    Parameter("relief", "scene", "1", 0.0, 100.0, "RMS height of the scene's random relief, in cells (scenes that "
+              "take it)"),
+    Parameter("terrain_seed", "scene", "1", 0.0, 2.0 ** 31 - 1, "seed of the scene's random terrain, whole part "
+              "(scenes that take it)"),
+)
 
 PARAMETERS: dict[str, Parameter] = {
     p.name: p for p in (
         [_from_field(f, "material") for f in parameters(Material).values()]
         + [_from_field(f, "pore_pressure") for f in parameters(PorePressure).values()]
         + [_from_field(f, "dilatancy") for f in parameters(Dilatancy).values()]
-        + [VOLUME_SCALE] + _numerics_parameters())}
+        + [VOLUME_SCALE, *SCENE_PARAMETERS] + _numerics_parameters())}
 
 
 # defaults that are not a plain number

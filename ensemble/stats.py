@@ -129,12 +129,19 @@ def _saltelli_order(ds: xr.Dataset) -> list[str]:
     return seen or names
 
 
+def status_counts(status: np.ndarray) -> str:
+    """``"12 done, 1 failed, 3 invalid, 0 unstable, 0 pending"`` (invalid and unstable only where the store has
+    them, so the summary of an ordinary study reads as before)."""
+    n = {name: int((status == code).sum()) for code, name in enumerate(STATUSES)}
+    shown = ["done", "failed"] + [k for k in ("invalid", "unstable") if n[k]] + ["pending"]
+    return ", ".join(f"{n[k]} {k}" for k in shown)
+
+
 def summary(ds: xr.Dataset) -> str:
     st = ds["status"].values
     names = parameter_names(ds)
     lines = [ds.attrs.get("title", "runout ensemble"),
-             f"  {st.size} members: {int((st == 1).sum())} done, {int((st == 2).sum())} failed, "
-             f"{int((st == 0).sum())} pending; design {ds.attrs.get('design')} (seed {ds.attrs.get('seed')}), "
+             f"  {st.size} members: {status_counts(st)}; design {ds.attrs.get('design')} (seed {ds.attrs.get('seed')}), "
              f"created {ds.attrs.get('created')} by {ds.attrs.get('source')}"]
     for n in names:
         v = ds[n].values
@@ -257,7 +264,7 @@ def _stopping(ds: xr.Dataset) -> list[str]:
 
 # ---- the members as a pandas table, and one cell of the maps
 
-STATUSES = STATUS_MEANINGS.split()             # code 0, 1, 2 -> pending, done, failed
+STATUSES = STATUS_MEANINGS.split()             # code 0, 1, ... -> pending, done, failed, invalid, unstable
 MAP_DIMS = ("member", "y", "x")
 QUANTILES = (0.05, 0.5, 0.95)
 
@@ -317,8 +324,8 @@ def units(ds) -> dict[str, str]:
 
 def table(ds) -> pd.DataFrame:
     """One row per member of a store (a Dataset from ``xarray.open_zarr``, or the store's path), indexed by
-    member: ``hash``; ``status`` (a category: pending, done, failed) and ``reason`` (why a member failed, "" for
-    the others); every parameter, varied or shared by all members; every scalar result (``runout``,
+    member: ``hash``; ``status`` (a category: pending, done, failed, invalid, unstable; :mod:`ensemble.status`) and
+    ``reason`` (why a member is not done, "" for the others); every parameter, varied or shared by all members; every scalar result (``runout``,
     ``travel_angle``, ``deposit_area``, ``volume``, ``max_thickness``, ``stop_time``, ``stop_rule`` (a category
     named by the rule), ``mass_error``, ``wall_time``, ``steps``, ...).  Results of members that are not done are
     NaN (-1 for the integer counts).  Units: ``df.attrs["units"]`` (see :func:`units`).
@@ -335,7 +342,7 @@ def table(ds) -> pd.DataFrame:
     cols = {"hash": small["member_hash"].values.astype(np.int64),
             "status": pd.Categorical.from_codes(code, categories=STATUSES)}
     reasons = _failures(ds)
-    cols["reason"] = np.array([reasons.get(int(i), "(no reason recorded)") if c == 2 else ""
+    cols["reason"] = np.array([reasons.get(int(i), "(no reason recorded)") if c >= 2 else ""
                                for i, c in zip(index, code)], dtype=object)
     for k in varied:
         cols[k] = small[k].values.astype(np.float64)

@@ -36,7 +36,7 @@ from solver._provenance import source_digest
 
 from .inputs import member_path
 from .params import fixed, varied
-from .status import STATUS_MEANINGS
+from .status import STATUS_CODES, STATUS_MEANINGS
 from .task import (GAUGE_ATTRS, MAP_ATTRS, SCALARS, STOP_CODES, gauge_times, parameter_attrs, reference_footprint,
                    solver_version)
 
@@ -153,7 +153,7 @@ def create(path: Path, study, table: dict, hashes: np.ndarray, scene) -> None:
     data["stop_rule"][2]["flag_values"] = list(STOP_CODES.values())
     data["stop_rule"][2]["flag_meanings"] = " ".join(STOP_CODES)
     data["status"] = ("member", da.zeros(n, dtype="i1", chunks=-1),
-                      dict(long_name="member status", flag_values=[0, 1, 2], flag_meanings=STATUS_MEANINGS))
+                      dict(long_name="member status", flag_values=STATUS_CODES, flag_meanings=STATUS_MEANINGS))
     data["member_hash"] = ("member", da.from_array(hashes, chunks=-1),
                            dict(long_name="content hash of parameters, numerics and solver version"))
     ny, nx = t.shape

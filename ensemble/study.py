@@ -102,6 +102,15 @@ class Study(_Strict):
                                  f"parameter; {bad} are distributions")
         if self.design.kind == "saltelli" and not varied:
             raise ValueError("design.kind = 'saltelli' needs at least one varied parameter")
+        taken = [k for k in self.parameters if PARAMETERS[k].group == "scene" and k != "volume_scale"]
+        if taken:
+            src = self.scene_source()
+            allowed = tuple(getattr(src, "scene_parameters", ())) if src is not None else ()
+            bad = [k for k in taken if k not in allowed]
+            if bad:
+                what = (f"scene {self.scene.experiment!r} takes " + (", ".join(allowed) if allowed else "none")
+                        if src is not None else "a DEM scene takes none")
+                raise ValueError(f"parameters.{bad[0]} builds a scene, and {what}")
         if "dx" in varied and self.outputs.maps:
             raise ValueError("parameters.dx varies the grid, and maps on different grids cannot share one store: "
                              "set outputs.maps = [] (scalars and gauges are stored for every member)")
@@ -170,6 +179,10 @@ class Study(_Strict):
         over = dict(self.dilatancy or {})
         over.update({k: v for k, v in values.items() if PARAMETERS[k].group == "dilatancy"})
         return replace(model, **over) if over else model
+
+    def member_scene_values(self, values: dict[str, float]) -> dict[str, float]:
+        """The values a built-in scene is built with (its ``scene_parameters``; volume_scale is applied after)."""
+        return {k: float(v) for k, v in values.items() if PARAMETERS[k].group == "scene" and k != "volume_scale"}
 
     def member_numerics(self, values: dict[str, float]) -> dict:
         """``{dx, order, cfl, t_end}`` of one member: [numerics] with the member's values on top."""

@@ -1,7 +1,8 @@
 """The ensemble task: a pure, importable function from one member's parameters to a labelled xarray.Dataset.
 
-No file writes, no randomness; a member that fails (invalid parameter pair, instability, any exception) comes
-back as data: ``status = 2`` and its reason, so the others go on.
+No file writes, no randomness; a member that gives no result comes back as data, with its status and reason
+(:mod:`ensemble.status`: invalid where its parameters make no model, unstable where the run failed a health check
+of :mod:`solver.health`, failed for any other exception), so the others go on.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ import numpy as np
 import xarray as xr
 
 import solver
-from solver import simulate
+from solver import InstabilityError, simulate
 from solver._provenance import source_digest
 from solver.deposit import deposit_summary, path_summary
 from solver.hydrograph import run_summary
@@ -22,7 +23,7 @@ from solver.skill import scores
 
 from .inputs import build_member_inputs, member_path
 from .schema import PARAMETERS
-from .status import STATUS_DONE, STATUS_FAILED
+from .status import STATUS_DONE, STATUS_FAILED, STATUS_INVALID, STATUS_UNSTABLE
 from .study import Study
 
 STOP_CODES = {"t_end": 0, "at_rest": 1, "kinetic_energy": 2, "no_mass": 3, "max_steps": 4, "deposited": 5}
@@ -74,7 +75,7 @@ GAUGE_ATTRS = {
 MAP_ATTRS = {
     "thickness": ("m", "final deposit thickness normal to the bed"),
     "max_depth": ("m", "maximum flow depth normal to the bed"),
-    "max_speed": ("m s-1", "maximum depth-averaged speed"),
+    "max_speed": ("m s-1", "maximum depth-averaged speed while deeper than the arrival depth"),
     "arrival_time": ("s", "first time the depth exceeded the arrival threshold"),
     "lambda_at_rest": ("1", "basal pore-pressure ratio when the cell came to rest"),
 }
@@ -85,6 +86,9 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
     t0 = time.perf_counter()
     try:
         scene, material, pp, num = build_member_inputs(study, values)
+    except ValueError as exc:       # the member's parameters make no model: its own status, not a failure
+        return failed_member(index, member_hash, f"ValueError: {exc}", time.perf_counter() - t0, STATUS_INVALID)
+    try:
         t = scene.terrain
         threshold = study.outputs.threshold or 1e-3 * float(scene.depth.max())
         r = simulate(scene, material, num["t_end"], order=num["order"], cfl=num["cfl"], pore_pressure=pp,
@@ -100,6 +104,9 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         skill = member_scores(study, scene, r.max_depth > peak_threshold)
         if not np.all(np.isfinite(r.depth)):
             raise FloatingPointError("non-finite depth in the result")
+    except InstabilityError as exc:
+        return failed_member(index, member_hash, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0,
+                             STATUS_UNSTABLE)
     except Exception as exc:  # a failed member is data, not a lost exception
         reason = f"{type(exc).__name__}: {exc}"
         if not isinstance(exc, (ValueError, FloatingPointError, TimeoutError)):
@@ -178,11 +185,13 @@ def _finite_mean(a: np.ndarray) -> float:
     return float(a.mean()) if a.size else math.nan
 
 
-def failed_member(index: int, member_hash: int, reason: str, wall: float = 0.0) -> xr.Dataset:
-    """The record of a member that produced no result: fill values, ``status = 2`` and the reason."""
+def failed_member(index: int, member_hash: int, reason: str, wall: float = 0.0,
+                  status: int = STATUS_FAILED) -> xr.Dataset:
+    """The record of a member that produced no result: fill values, its ``status`` (failed, invalid or unstable,
+    :mod:`ensemble.status`) and the reason."""
     data = {k: ("member", np.array([np.nan if dt.startswith("f") else -1], dtype=dt),
                 dict(units=units, long_name=long_name)) for k, (units, long_name, dt) in SCALARS.items()}
-    data["status"] = ("member", np.array([STATUS_FAILED], "i1"), {})
+    data["status"] = ("member", np.array([status], "i1"), {})
     data["member_hash"] = ("member", np.array([member_hash], "i8"), {})
     ds = xr.Dataset(data, coords={"member": ("member", [index])})
     ds.attrs["reason"] = reason

@@ -15,6 +15,7 @@ from . import _vectorize  # noqa: F401  (before any kernel is compiled)
 from . import _jit_cache  # noqa: F401  (clears stale cache entries before any kernel is loaded)
 from ._provenance import source_digest
 from .dilatancy import Dilatancy
+from .health import InstabilityError
 from .material import Material
 from .pore_pressure import PorePressure
 from .scene import Scene
@@ -22,5 +23,5 @@ from .simulation import Result, simulate
 from .terrain import Terrain, write_ascii_grid
 
 __version__ = "0.2.0"
-__all__ = ["Dilatancy", "Material", "PorePressure", "Result", "Scene", "Terrain", "simulate", "write_ascii_grid", "source_digest",
-           "__version__"]
+__all__ = ["Dilatancy", "InstabilityError", "Material", "PorePressure", "Result", "Scene", "Terrain", "simulate",
+           "write_ascii_grid", "source_digest", "__version__"]

@@ -1,7 +1,7 @@
 """Recorders: what a run keeps of its history, each on its own schedule.
 
-* :class:`Maxima` - every step: running maximum depth and speed per cell, and the first time the depth
-  exceeded ``arrival_depth`` (NaN where it never did).
+* :class:`Maxima` - every step: running maximum depth per cell, maximum speed while deeper than ``h_speed``, and
+  the first time the depth exceeded ``arrival_depth`` (NaN where it never did).
 * :class:`Gauges` - every step: the depth and the basal pore-pressure ratio λ of the cells nearest to given
   points.
 * :class:`Snapshots` - at given times, on which the time loop lands exactly (:meth:`Snapshots.next_time`):
@@ -19,8 +19,9 @@ from .state import H, HU, HV
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def track(q, h_dry, t, arrival_depth, j0, j1, i0, i1, max_h, max_speed, arrival):
-    """Running maxima of depth and speed, and first arrival time of depth above ``arrival_depth``."""
+def track(q, h_speed, t, arrival_depth, j0, j1, i0, i1, max_h, max_speed, arrival):
+    """Running maxima of depth and of speed where deeper than ``h_speed``, and first arrival time of depth above
+    ``arrival_depth``."""
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         for ii in range(i1 - i0):
@@ -28,7 +29,7 @@ def track(q, h_dry, t, arrival_depth, j0, j1, i0, i1, max_h, max_speed, arrival)
             h = q[H, j, i]
             if h > max_h[j, i]:
                 max_h[j, i] = h
-            if h > h_dry:
+            if h > h_speed:
                 s = math.sqrt(q[HU, j, i] ** 2 + q[HV, j, i] ** 2) / h
                 if s > max_speed[j, i]:
                     max_speed[j, i] = s
@@ -37,15 +38,15 @@ def track(q, h_dry, t, arrival_depth, j0, j1, i0, i1, max_h, max_speed, arrival)
 
 
 class Maxima:
-    def __init__(self, q: np.ndarray, h_dry: float, arrival_depth: float):
-        self.h_dry, self.arrival_depth = h_dry, arrival_depth
+    def __init__(self, q: np.ndarray, h_speed: float, arrival_depth: float):
+        self.h_speed, self.arrival_depth = h_speed, arrival_depth
         self.max_depth = q[H].copy()
         self.max_speed = np.zeros(q.shape[1:])
         self.arrival_time = np.where(q[H] > arrival_depth, 0.0, np.nan)
 
     def record(self, q: np.ndarray, t: float, box) -> None:
         j0, j1, i0, i1 = box
-        track(q, self.h_dry, t, self.arrival_depth, j0, j1, i0, i1, self.max_depth, self.max_speed,
+        track(q, self.h_speed, t, self.arrival_depth, j0, j1, i0, i1, self.max_depth, self.max_speed,
               self.arrival_time)
 
 

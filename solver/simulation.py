@@ -18,6 +18,7 @@ import numpy as np
 
 from .box import active_box, box_after_step
 from .dilatancy import Dilatancy
+from .health import Health, InstabilityError
 from .material import Material
 from .plan import initial_state, make_setup
 from .pore_pressure import PorePressure
@@ -25,7 +26,7 @@ from .processes import pore_pressure_process
 from .recorders import Gauges, Maxima, Snapshots
 from .scene import Scene
 from .state import GZ, H, HU, HV, ST_CHANGED, ST_CLIPPED, ST_KE, ST_MOVING, ST_MOVING_VOL
-from .steppers import make_stepper
+from .steppers import fall_limit, make_stepper
 from .stop_rules import STOP_REASONS, AtRest, Deposition, KineticEnergy, StepReport
 
 
@@ -143,7 +144,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
              rest_duration: float = 0.5, max_steps: int = 50_000_000,
              pore_pressure: PorePressure | Dilatancy | None = None, deposit_threshold: float | None = None,
              deposit_ke_fraction: float = 1e-3, deposit_window: float | None = None,
-             max_wall_time: float | None = None, progress=None) -> Result:
+             max_wall_time: float | None = None, progress=None, check: bool = True) -> Result:
     """Run one debris-flow simulation from release (t = 0) to ``t_end`` or until the mass stops.
 
     Parameters
@@ -161,7 +162,9 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     h_dry : depth (m) below which a cell keeps its mass but has no velocity; default 1e-6 of the deepest release.
     save_times : times (s) at which to keep a copy of the depth field (``Result.snapshots``).
     gauges : (x, y) points; the depth of the nearest cell is recorded every step (``Result.gauge_depth``).
-    track_maxima : keep maximum depth and speed and the arrival time per cell (skipped, and None, if False).
+    track_maxima : keep maximum depth and speed and the arrival time per cell (skipped, and None, if False).  The
+        speed counts while a cell is deeper than ``arrival_depth``: thinner films are no flow yet (and a sheet's
+        numerical remnant keeps its speed after the sheet has left, :mod:`solver.health`).
     arrival_depth : depth (m) that counts as arrival; default 1e-3 of the deepest release.
     pore_pressure : :class:`~solver.pore_pressure.PorePressure` to let λ evolve (hydrostatic before release, a
         ramp to ``material.lambda0``, then advection and diffusive relaxation).  Without it, or for a dry
@@ -178,6 +181,10 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         release's gravity wave, ``50 dx / sqrt(g_z h0_max)``.  See ``docs/deposition.md``.
     max_wall_time : wall-clock seconds after which the run ends with ``stop_reason = "wall_time"`` (None: no limit).
     progress : called as ``progress(t)`` after every step (a progress bar over simulated time; None: nothing).
+    check : after every step, check that the state is finite, no depth is negative, no cell is faster than the
+        scene's physical bound and the step has not collapsed, and at the end that the volume balances
+        (:mod:`solver.health`); a failed check raises :class:`~solver.health.InstabilityError` naming the check,
+        the step, the time and the cell.
     """
     t_end = float(t_end)
     _check("t_end", t_end, 0.0, math.inf, hi_open=True)
@@ -220,7 +227,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     area = terrain.cell_area
     mass0 = float(np.sum(q[H] * area))
 
-    maxima = Maxima(q, setup.h_dry, arrival_depth) if track_maxima else None
+    maxima = Maxima(q, max(setup.h_dry, arrival_depth), arrival_depth) if track_maxima else None
     snapshots = Snapshots(q, save_times)
     gauge_rec = Gauges(q, [terrain.cell_index(*p) for p in gauges], pore.lambda_of(state))
     recorders = [r for r in (maxima, gauge_rec if gauge_rec.cells else None) if r is not None]
@@ -231,6 +238,15 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     moving_now = True
 
     drain = Drain(scene, area)
+    d = min(terrain.dx, terrain.dy) if ny > 1 else terrain.dx
+    dt_fall = fall_limit(setup, d, 1.0 if (pore.name is not None or dilatant) else material.lambda0, float(cfl))
+    health = None
+    if check:
+        speed0 = 0.0
+        if scene.velocity is not None:
+            speed0 = float(np.max(np.hypot(*np.broadcast_arrays(*scene.velocity))))
+        health = Health(terrain, scene.depth, setup.k_pass, float(cfl), setup.h_dry, setup.h_tol, arrival_depth,
+                        speed0)
 
     def footprint():
         """Index limits of the cells thicker than the deposit threshold (None: none are)."""
@@ -256,7 +272,11 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
             reason = "wall_time"
             break
         t_stop = min(snapshots.next_time(), t_end)
-        dt, out_step = stepper.step(box, t_stop - t)
+        left = t_stop - t
+        try:
+            dt, out_step = stepper.step(box, min(left, dt_fall))
+        except FloatingPointError as exc:       # the halvings of a step whose depth stayed negative
+            raise InstabilityError("positivity", steps + 1, t, detail=str(exc)) from None
         cell_updates += stepper.stages * (box[1] - box[0]) * (box[3] - box[2])
         outflow += out_step
         st = stepper.stats[box[0]:box[1]]
@@ -269,6 +289,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         outflow += drain.absorb(q)
         t = t_new
         steps += 1
+        if health is not None:
+            health.after_step(q, box, steps, t, dt, left)
         if progress is not None:
             progress(t)
         for rec in recorders:
@@ -299,6 +321,10 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         deposition.at_rest(last_moving)
 
     h = q[H].copy()
+    if health is not None:
+        mass_final = float(np.sum(h * area))
+        Health.at_end(abs(mass0 + float(pore.volume_change) - mass_final - outflow) / mass0 if mass0 else 0.0,
+                      steps, t)
     with np.errstate(invalid="ignore", divide="ignore"):
         wet = h > setup.h_dry
         u = np.where(wet, q[HU] / np.where(wet, h, 1.0), 0.0)

@@ -10,6 +10,12 @@ sec. 6), the time step is ``dt = cfl / rate``: the paper's ``max(|v| + c) dt / d
   policy), so every accepted step satisfies the positivity bound.
 * :class:`SecondOrder` (:mod:`solver.muscl`) computes the fluxes first and takes exactly that dt.
 
+A third bound caps dt in both (:func:`fall_limit`): ``a dt^2 / 2 <= cfl d`` with ``a`` the largest acceleration
+gravity minus the least basal friction can give a cell.  The wave speed of a thin film at rest is near zero, so
+its CFL step is long (the whole run for a 1e-6 m film), and the explicit source then gives it ``a dt`` in one
+step: 180 m/s after one step of 20 s on a 4.8 m scene, where free fall down the whole scene reaches 11 m/s.  With
+the cap no cell gains speed in a step faster than it could by falling a cell.
+
 Either retries a step with half the time step if its update would make a depth negative (a wave-speed estimate
 that was too low).  The public API: :meth:`advance` (one trial step of a given length into the stepper's
 output, the state untouched), :meth:`accept` (make it the state), :meth:`step` (the policy: choose dt, advance,
@@ -27,7 +33,7 @@ from .box import copy_box
 from .muscl import cell_coefficients, update, x_fluxes, y_fluxes
 from .plan import Setup, State
 from .row_sweep import n_strips, pack_static, step_rows
-from .state import FH, LEN, NFLUX, NPRIM, NSTAT, ST_HMIN, ST_OUT, ST_RATE_X
+from .state import FH, GX, GY, GZ, LEN, NFLUX, NPRIM, NSTAT, ST_HMIN, ST_OUT, ST_RATE_X
 
 CFL_MAX = 1.0   # a first-order step whose own Courant number came out above this is redone
 MAX_HALVINGS = 40
@@ -116,6 +122,21 @@ class FirstOrder(_Stepper):
         self.rate_prev = rate
         self.accept(box, dt)
         return dt, out
+
+
+def fall_limit(setup: Setup, d: float, lam_max: float, cfl: float) -> float:
+    """The longest step (s) over which gravity, less the least basal friction, moves a cell from rest by at most
+    ``cfl`` cells: ``sqrt(2 cfl d / a)`` with ``d`` the smaller cell size and ``a = max(0, |g_bed| - (1 - lam_max)
+    tan(phi_bed) g_z)`` over the cells that are not walls (infinite where no cell can accelerate).  ``lam_max`` is
+    the largest basal pore-pressure ratio the run can reach (1 where it evolves)."""
+    aux = setup.aux
+    gb = np.hypot(aux[GX], aux[GY])
+    a = gb - (1.0 - lam_max) * setup.tanphi * aux[GZ]
+    a = a[(setup.wall == 0) & np.isfinite(a)]
+    a_max = float(a.max()) if a.size else 0.0
+    if not a_max > 0.0:
+        return math.inf
+    return math.sqrt(2.0 * cfl * d / a_max)
 
 
 class SecondOrder(_Stepper):

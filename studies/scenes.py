@@ -1,5 +1,5 @@
 """Built-in scenes that run in seconds: what ``runout scene NAME`` runs (besides the paper's experiments), and
-what a study file may name as ``experiment = "collapse"`` or ``"slope"``."""
+what a study file may name as ``experiment = "collapse"``, ``"slope"`` or ``"stress"`` (:mod:`studies.stress`)."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import numpy as np
 from solver import Material, PorePressure, Scene, Terrain
 
 from .experiments import SAND, sand_wedge
+from .stress import StressScene
 
 
 def collapse_scene(dx: float) -> Scene:
@@ -50,6 +51,7 @@ SCENES = {
                            10.0, 1e-3),
     "slope": QuickScene("sand wedge released on a 31.4 deg plane into a horizontal runout", slope_scene, 0.005, 5.0,
                         1e-3),
+    "stress": StressScene(),
 }
 
 
