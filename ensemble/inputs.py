@@ -41,7 +41,10 @@ def member_scene(study: Study, values: dict[str, float]) -> Scene:
 def _release(study: Study, terrain: Terrain) -> np.ndarray:
     spec = study.scene
     if spec.release is not None:
-        raster = Terrain.from_file(spec.release, dx=spec.dem_dx)
+        try:
+            raster = Terrain.from_file(spec.release, dx=spec.dem_dx)
+        except ValueError as exc:
+            raise ValueError(f"scene.release: {exc}") from None
         if raster.shape != terrain.shape:
             raise ValueError(f"scene.release: raster shape {raster.shape} differs from the DEM's {terrain.shape}")
         return np.where(raster.valid_mask, np.clip(raster.z, 0.0, None), 0.0)    # NODATA: nothing released
@@ -61,7 +64,10 @@ def _scene(study: Study, dx, volume_scale, built_with: dict) -> Scene:
         sc = src.scene(dx, **built_with)
     else:
         spec = study.scene
-        terrain = Terrain.from_file(spec.dem, dx=spec.dem_dx)
+        try:
+            terrain = Terrain.from_file(spec.dem, dx=spec.dem_dx)
+        except ValueError as exc:
+            raise ValueError(f"scene.dem: {exc}") from None
         if spec.crs is not None:
             from .gis import declared_crs
             terrain = dataclasses.replace(terrain, crs=declared_crs(spec.crs, terrain.crs))

@@ -147,8 +147,15 @@ def _warm_up_worker(study: Study, values: dict, orders) -> None:
 
 def check_out(out: Path, fresh: bool) -> None:
     """Refuse an ``--out`` that exists and is not a runout store: it is neither resumed nor, with ``fresh``,
-    deleted (``--out .`` must never remove a working directory)."""
+    deleted (``--out .`` must never remove a working directory); and a new ``--out`` whose folder is not a
+    writable folder (a path under a file), before the study's members are drawn."""
     if not out.exists() and not out.is_symlink():
+        parent = out.resolve().parent
+        if not parent.is_dir():
+            what = "does not exist" if not parent.exists() else "is not a folder"
+            raise ValueError(f"--out {out}: the folder it would be made in, {parent}, {what}")
+        if not os.access(parent, os.W_OK | os.X_OK):
+            raise ValueError(f"--out {out}: the folder {parent} is not writable")
         return
     if out.is_symlink() and fresh:
         raise ValueError(f"--out {out} is a symbolic link; give the store's own path to replace it")

@@ -162,7 +162,7 @@ PARAMETERS: dict[str, Parameter] = {
 
 # defaults that are not a plain number
 _SHOWN_DEFAULTS = {"dx": "the scene's", "lambda_hydrostatic": "rho_f / rho", "decay_constant": "π²/4",
-                   "lambda_initial": "rho_f / rho"}
+                   "lambda_initial": "rho_f / rho", **{p.name: "the scene's" for p in SCENE_PARAMETERS}}
 
 
 def markdown_table() -> str:

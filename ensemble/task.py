@@ -61,6 +61,9 @@ SCALARS = {
     "volume_outflow": ("m3", "volume that left through open edges", "f8"),
     "snout_share": ("1", "mean share of the wet cells flagged as coarse snouts per step after the ramp (NaN: λ "
                     "does not evolve)", "f8"),
+    "peak_speed": ("m s-1", "fastest speed of the run, over cells deeper than the arrival depth", "f8"),
+    "speed_bound": ("m s-1", "the scene's physical speed bound (solver.health.speed_bound: free fall down its drop "
+                    "plus the release's dry-front speed)", "f8"),
     "steps": ("1", "time steps taken", "i8"),
     "cell_updates": ("1", "cell updates computed", "i8"),
     "wall_time": ("s", "wall time of the solver call", "f8"),
@@ -119,7 +122,8 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
                 deposit_area=s["area"], volume=s["volume"],
                 max_thickness=s["max_thickness"], centroid_x=s["centroid_x"], centroid_y=s["centroid_y"],
                 length=s["length"], width=s["width"], mass_error=r.mass_error, volume_outflow=r.mass_outflow,
-                snout_share=_finite_mean(r.history_snout), steps=r.steps, cell_updates=r.cell_updates,
+                snout_share=_finite_mean(r.history_snout), peak_speed=float(np.max(r.max_speed)),
+                speed_bound=r.speed_bound, steps=r.steps, cell_updates=r.cell_updates,
                 wall_time=r.wall_time)
     data = {k: ("member", np.array([vals[k]], dtype=dt), dict(units=units, long_name=long_name))
             for k, (units, long_name, dt) in SCALARS.items()}

@@ -7,8 +7,8 @@ precisely why not.  After every step the active box is scanned (one pass, thread
 * **finite state**: every conserved variable of every cell finite;
 * **positivity**: no depth below zero (the scheme clips round-off below ``-h_tol`` and counts it);
 * **a physical speed**: no cell deeper than the flow depth ``h_flow`` (the arrival depth, 1e-3 of the deepest
-  release by default) faster than :func:`speed_bound`, and no film deeper than ``h_dry`` faster than that bound plus
-  ``g t``;
+  release by default) faster than :func:`speed_bound` (with :data:`SPEED_TOLERANCE`), and no film deeper than
+  ``h_dry`` faster than that bound plus ``g t``;
 
 and the step itself must be finite and no shorter than :func:`step_floor` (unless it lands on a time asked for).
 At the end the volume balance ``|V0 + V_dilated - V - V_out| / V0`` must hold to :data:`MASS_TOLERANCE`.  A failed
@@ -28,6 +28,15 @@ magnitude.  Known limit: a pile that deepens far beyond its release depth on con
 principle send out a wave faster than its release's; the bound does not count that energy, which came from the
 drop.
 
+Numerical diffusion bends the bound a little for the flow too.  In a sheet sliding down a slope steeper than its
+friction every material point moves at ``a t``, and the scheme keeps that velocity exactly (it mixes equal
+velocities), but its diffusion smears the sheet's tail upstream of where its material is, so a tail cell reaches
+the bottom of the scene later, and faster, than any material point could: 12.66 m/s against a bound of 12.65 m/s
+at 0.4 % of the release depth (a 1e-6 m film on a 60-degree, 4.8 m plane, second order, 48 cells), and 4 % over at
+2.4 % of the release depth on a grid of four cells (the property tests found it: the smearing is a cell or two
+whatever the grid).  The check allows :data:`SPEED_TOLERANCE` over ``V`` for that; the store keeps each member's
+``peak_speed`` and ``speed_bound``, so that what a study's members do within the tolerance is there to read.
+
 Films are held to ``V + g t`` instead: no material point gains more than ``g`` a second.  A sheet sliding down a
 slope steeper than its friction accelerates uniformly, ``v = a t`` at every point, and leaves the scene; the
 scheme's numerical diffusion keeps a remnant of 1e-6-1e-5 of the release depth in the last cells after the sheet
@@ -46,6 +55,7 @@ from numba import njit, prange
 from .state import H, HU, HV
 
 MASS_TOLERANCE = 1e-9      # relative; the balance is round-off, 1e-14-1e-12 per run in the tests
+SPEED_TOLERANCE = 1.1     # over the speed bound, for the smeared tail of a sliding sheet (module docstring)
 STEP_FLOOR = 1e-3          # a step below this fraction of the bound's CFL step has a signal speed 1000x physical
 
 
@@ -113,7 +123,7 @@ class Health:
                  speed0: float = 0.0):
         self.terrain = terrain
         self.h_dry, self.h_tol, self.h_flow = h_dry, h_tol, max(h_flow, h_dry)
-        self.bound = speed_bound(terrain, depth, k_pass, speed0)
+        self.bound = SPEED_TOLERANCE * speed_bound(terrain, depth, k_pass, speed0)
         self.floor = step_floor(terrain, self.bound, cfl, float(depth.max()), k_pass)
 
     def _fail(self, check, step, t, j, i, value, limit, detail):

@@ -18,7 +18,7 @@ import numpy as np
 
 from .box import active_box, box_after_step
 from .dilatancy import Dilatancy
-from .health import Health, InstabilityError
+from .health import Health, InstabilityError, speed_bound
 from .material import Material
 from .plan import initial_state, make_setup
 from .pore_pressure import PorePressure
@@ -63,6 +63,7 @@ class Result:
     lam_at_rest: np.ndarray | None = None
     deposition_time: float = math.nan   # s, when the deposit took its final footprint (NaN: not formed)
     rest_time: float = math.nan         # s, after which nothing thicker than a grain moved (NaN: still moving)
+    speed_bound: float = math.nan       # m/s, the fastest the scene allows (solver.health.speed_bound)
     moving_fraction: float = math.nan   # volume fraction with momentum at the end, films included
     history_time: np.ndarray = field(default_factory=lambda: np.zeros(0))
     history_moving: np.ndarray = field(default_factory=lambda: np.zeros(0))   # moving volume fraction per step
@@ -240,11 +241,11 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     drain = Drain(scene, area)
     d = min(terrain.dx, terrain.dy) if ny > 1 else terrain.dx
     dt_fall = fall_limit(setup, d, 1.0 if (pore.name is not None or dilatant) else material.lambda0, float(cfl))
+    speed0 = 0.0
+    if scene.velocity is not None:
+        speed0 = float(np.max(np.hypot(*np.broadcast_arrays(*scene.velocity))))
     health = None
     if check:
-        speed0 = 0.0
-        if scene.velocity is not None:
-            speed0 = float(np.max(np.hypot(*np.broadcast_arrays(*scene.velocity))))
         health = Health(terrain, scene.depth, setup.k_pass, float(cfl), setup.h_dry, setup.h_tol, arrival_depth,
                         speed0)
 
@@ -344,6 +345,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         gauge_lambda=np.asarray(gauge_rec.lams) if gauge_rec.cells else None,
         lam=pore.lambda_of(state).copy(), lam_at_rest=pore.lam_at_rest, deposition_time=deposition.time,
         rest_time=last_moving if not moving_now else math.nan,
+        speed_bound=speed_bound(terrain, scene.depth, setup.k_pass, speed0),
         moving_fraction=history_moving[-1] if history_moving else 0.0,
         history_time=np.asarray(history_t), history_moving=np.asarray(history_moving),
         history_ke=np.asarray(history_ke), history_snout=np.asarray(history_snout),

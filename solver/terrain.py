@@ -303,7 +303,7 @@ class Terrain:
         """
         path = Path(path)
         if not path.exists():
-            raise ValueError(f"path: no such DEM file {str(path)!r}")
+            raise ValueError(f"no such DEM file {str(path)!r}")
         if path.suffix.lower() == ".npy":
             if dx is None:
                 raise ValueError("dx: a .npy DEM carries no cell size; pass dx (m) > 0")

@@ -63,12 +63,13 @@ def test_local_cluster_store_matches_direct_simulation(mini_study, tmp_path):
 
 
 def test_failed_member_is_data_and_the_others_go_on(mini_study, tmp_path):
-    # phi_bed above phi_int = 40 is an invalid pair: that member fails with its reason, the rest run
+    # phi_bed above phi_int = 40 is an invalid pair: that member is stored as invalid (3) with its reason, the rest
+    # run
     p = mini_study(params='phi_bed = { values = [25.0, 45.0] }', design='kind = "grid"')
     out = tmp_path / "f.zarr"
     rep = run_study(load_study(p), out, workers=1, progress=False)
     ds = xr.open_zarr(out)
-    assert list(ds["status"].values) == [1, 2] and rep.failed == 1
+    assert list(ds["status"].values) == [1, 3] and rep.failed == 1 and rep.counts["invalid"] == 1
     assert np.isfinite(ds["runout"].values[0]) and np.isnan(ds["runout"].values[1])
     reason = store.failures(out)[1]
     assert "phi_bed must not exceed phi_int" in reason

@@ -92,10 +92,11 @@ def test_a_run_with_failed_members_exits_3_with_a_summary_line(mini_study, tmp_p
     out = tmp_path / "r.zarr"
     r = _cli("run", p, "--out", out, "--workers", "1", cwd=tmp_path)
     status = xr.open_zarr(out)["status"].values
-    n_failed = int((status == 2).sum())
-    assert 0 < n_failed < status.size
+    n_invalid = int((status == 3).sum())
+    assert 0 < n_invalid < status.size and set(status) == {1, 3}
     assert r.returncode == 3 and "Traceback" not in r.stderr
-    assert f"{n_failed} of {status.size} members failed" in r.stderr and "--retry-failed" in r.stderr
+    assert f"{n_invalid} of {status.size} members are not done ({n_invalid} invalid;" in r.stderr
+    assert "--retry-failed" in r.stderr and f"{n_invalid} invalid" in r.stdout
     # resuming does nothing new, and still says so
     r = _cli("run", p, "--out", out, "--workers", "1", cwd=tmp_path)
     assert r.returncode == 3 and "computed 0 members" in r.stdout

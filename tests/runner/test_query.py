@@ -26,7 +26,7 @@ def test_table_has_a_row_per_member_with_every_parameter_and_result(sand_store, 
     n = ds.sizes["member"]
     assert list(t.index) == list(range(n)) and t.index.name == "member"
     np.testing.assert_array_equal(t["hash"].values, ds.member_hash.values)
-    assert list(t.status) == [("pending", "done", "failed")[s] for s in ds.status.values]
+    assert list(t.status) == [("pending", "done", "failed", "invalid", "unstable")[s] for s in ds.status.values]
     assert t.status.dtype == "category" and t["steps"].dtype == np.int64 and t["runout"].dtype == np.float64
     # every per-member variable of the store is a column, with its values
     for v in ds.data_vars:
@@ -36,10 +36,11 @@ def test_table_has_a_row_per_member_with_every_parameter_and_result(sand_store, 
     # varied parameters from the coordinates, the others from the scene and the study file
     np.testing.assert_array_equal(t.phi_bed.values, ds.phi_bed.values)
     assert (t.dx == 0.01).all() and (t.rho > 1000).all() and (t.order == 1).all() and (t.volume_scale == 1).all()
-    # failure reasons from the store's record, "" for the members that did not fail
+    # the reasons from the store's record, "" for the members that are done
     reasons = store.failures(sand_store)
     assert sorted(reasons) == [4, 5]
-    assert list(t.reason[t.status == "failed"]) == [reasons[4], reasons[5]]
+    assert list(t.status[[4, 5]]) == ["invalid", "invalid"]                # phi_bed 45 > phi_int
+    assert list(t.reason[t.status == "invalid"]) == [reasons[4], reasons[5]]
     assert set(t.reason[t.status == "done"]) == {""}
     u = t.attrs["units"]
     assert u == ensemble.units(ds)
@@ -147,8 +148,8 @@ def test_open_reports_how_the_members_stopped(sand_store, ds, capsys):
 
 def test_open_lists_failed_members_with_one_line_reasons(sand_store, capsys, tmp_path):
     assert main(["open", str(sand_store)]) == 0
-    lines = [s for s in capsys.readouterr().out.splitlines() if "failed member" in s]
-    assert [s.split(":")[0].strip() for s in lines] == ["failed member 4", "failed member 5"]
+    lines = [s for s in capsys.readouterr().out.splitlines() if "invalid member" in s]
+    assert [s.split(":")[0].strip() for s in lines] == ["invalid member 4", "invalid member 5"]
     assert all("phi_bed must not exceed phi_int" in s for s in lines)
     # a long reason with a traceback (a member whose worker died) is listed on one short line
     copy = tmp_path / "copy.zarr"
@@ -157,7 +158,7 @@ def test_open_lists_failed_members_with_one_line_reasons(sand_store, capsys, tmp
                          + "frame " * 100)
     assert main(["open", str(copy)]) == 0
     out = capsys.readouterr().out
-    assert "  failed member 5: KilledWorker: the worker died twice\n" in out and "Traceback" not in out
+    assert "  invalid member 5: KilledWorker: the worker died twice\n" in out and "Traceback" not in out
     long = "RuntimeError: boom\n  in the kernel | Traceback (most recent call last): " + "x" * 500
     assert one_line(long) == "RuntimeError: boom in the kernel"
     assert "\n" not in one_line("a\nb" * 200) and len(one_line("y" * 500)) == 160

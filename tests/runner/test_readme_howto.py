@@ -45,7 +45,8 @@ def _cell_count(r, ds):
 
 def _failed(r, ds):
     assert isinstance(r, pd.DataFrame)
-    assert list(r.index) == list(np.flatnonzero(ds.status.values == 2)) and len(r) == 2
+    assert list(r.index) == list(np.flatnonzero(ds.status.values != 1)) and len(r) == 2
+    assert set(r.status) == {"invalid"}
     assert all("phi_bed must not exceed phi_int" in s for s in r.reason)
 
 
