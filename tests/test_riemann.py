@@ -7,7 +7,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from exact import G, shock_speeds
+from studies.exact_solutions import G, shock_speeds
 from solver import Material
 from solver import reference as ref
 from solver.riemann import hllc, hllc_select

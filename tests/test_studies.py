@@ -3,6 +3,8 @@ analysis that runs on stored results."""
 
 import pickle
 
+import numpy as np
+
 import pytest
 
 from studies.experiments import EXPERIMENTS
@@ -72,3 +74,33 @@ def test_the_records_study_sets_each_reading_beside_the_records(tmp_path):
                           str(tmp_path / "x")], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown wet" in bad.stderr and "Traceback" not in bad.stderr
     assert not (tmp_path / "x").exists()
+
+
+def test_the_work_precision_study_runs_its_smallest_sizes(tmp_path):
+    """CI keeps the study working (``--quick``: the smallest resolution of each problem, once); the sweep is for the
+    docs.  What it measures is checked against the truth it measures with: on the 1-D problems second order is the
+    more accurate, and the NumPy twin takes the same scheme to the same error."""
+    from studies import work_precision
+    res = work_precision.main(["--quick", "--out", str(tmp_path)])
+    assert set(res) == set(work_precision.PROBLEMS)
+    for name in ("ritter", "mangeney", "cap"):
+        (_, e1, _, _), = res[name]["order 1"]
+        (_, e2, _, _), = res[name]["order 2"]
+        (_, et, _, _), = res[name]["NumPy twin, order 1"]
+        assert e2 < e1 < 0.1 and abs(et - e1) < 0.05 * e1
+    assert "PyClaw" in (tmp_path / "work_precision.txt").read_text()
+
+
+def test_the_radial_reference_conserves_volume_and_keeps_a_lake_at_rest():
+    from studies.exact_solutions import radial_dam_break
+    r, h = radial_dam_break(0.5, 0.3, 0.5, 0.05, 1.0, n=400)
+    assert np.max(np.abs(h - 0.5)) < 1e-12                      # the pressure source balances the face areas
+    r, h = radial_dam_break(1.0, 0.3, 0.0, 0.1, 1.5, n=1000)
+    dr = r[1] - r[0]
+    v0 = np.sum(2 * np.pi * r * np.where(r < 0.3, 1.0, 0.0) * dr)
+    assert abs(np.sum(2 * np.pi * r * h * dr) - v0) < 1e-12 * v0
+    # the dry front moves at 2 c0 (Ritter; c = 0 there, so the radial source does not slow it): the scheme's front
+    # lies behind it and closes in as the grid refines, slowly (the depth goes to zero quadratically at the front)
+    exact = 0.3 + 2 * np.sqrt(9.81) * 0.1
+    fronts = [r[h > 1e-6].max() for r, h in (radial_dam_break(1.0, 0.3, 0.0, 0.1, 1.5, n=n) for n in (500, 2000))]
+    assert fronts[0] < fronts[1] < exact and exact - fronts[1] < 0.07

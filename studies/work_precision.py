@@ -1,0 +1,240 @@
+"""Work-precision study: error against wall time, first and second order, on problems with exact or reference
+solutions (issue 12; results in ``docs/benchmarks.md``).
+
+    python -m studies.work_precision [--out FOLDER] [--quick] [--problems NAME ...] [--repeat 3] [--threads 1]
+
+Problems (every one with the project at the equations of its exact solution):
+
+* ``ritter``: dam break on a dry frictionless bed, 1-D (SWASHES: L = 10 m, dam at 5 m, 5 mm, t = 6 s);
+* ``mangeney``: dam break on a 30-degree incline with 20-degree friction, 1-D (Mangeney et al. 2000, t = 2 s);
+* ``cap``: the Savage-Hutter parabolic cap on a 40-degree plane with 30-degree friction, 1-D (t = 1.5 s);
+* ``radial_wet``, ``radial_nearly_dry``, ``radial_dry``: a circular dam break (h = 1 m inside r < 0.3 m, 0.1 m,
+  1 mm or nothing outside, flat bed, t = 0.15 s) on a 2.6 m square, against the 1-D radial reference
+  :func:`studies.exact_solutions.radial_dam_break` computed here on 8000 cells.
+
+λ0 = 1 (plain shallow water) except on the incline and the cap, which need the friction.  For each problem,
+order and resolution: the relative L1 error of the depth, the median wall time of ``--repeat`` runs of
+:func:`solver.simulate` (compile time excluded: every kernel runs once first), the steps, and the observed order
+between successive resolutions.  The plain NumPy twin (:mod:`solver.reference`, first order) runs the small
+resolutions as the baseline of the same scheme.  PyClaw, where installed (``pip install .[bench]`` builds it from
+source and needs gfortran), is not driven by this study yet: the study says so.
+
+Writes ``work_precision.txt`` and a figure per problem (``work_precision_NAME.png``) into ``--out``
+(default: ``docs/figures``).  ``--quick`` runs the smallest resolution of each problem once (what CI runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from solver import Material, Scene, Terrain, simulate
+from solver import reference
+from solver.plan import initial_state, make_setup
+
+from .exact_solutions import cell_average, mangeney, parabolic_cap, radial_dam_break, ritter
+
+SHALLOW_WATER = Material(phi_bed=0.0, phi_int=30.0, lambda0=1.0)
+RADIAL = dict(h_in=1.0, r0=0.3, t_end=0.15, half=1.3)
+
+
+@dataclass(frozen=True)
+class Problem:
+    name: str
+    sizes: tuple                        # cells along x (1-D) or along each side (2-D)
+    twin_sizes: tuple                   # the sizes the NumPy twin runs
+    build: Callable                     # n -> (scene, material, t_end)
+    truth: Callable                     # (terrain) -> the exact depth on the grid (cell averages in 1-D)
+    description: str
+
+
+def _ritter(n):
+    t = Terrain.plane(0.0, nx=n, dx=10.0 / n)
+    return Scene(t, np.where(t.x < 5.0, 0.005, 0.0)[None, :]), SHALLOW_WATER, 6.0
+
+
+def _mangeney(n):
+    t = Terrain.plane(30.0, nx=n, dx=60.0 / n, x_min=-30.0)
+    return (Scene(t, np.where(t.x < 0.0, 1.0, 0.0)[None, :], boundary="open"),
+            Material(phi_bed=20.0, phi_int=30.0, earth_pressure="isotropic"), 2.0)
+
+
+def _cap(n):
+    t = Terrain.plane(40.0, nx=n, dx=11.0 / n, x_min=-3.0)
+    h0 = cell_average(lambda x: parabolic_cap(x, 0.0, 0.1, 1.0, 40.0, 30.0, 1.0), t.x, t.dx)
+    return Scene(t, h0[None, :]), Material(phi_bed=30.0, phi_int=30.0, earth_pressure="isotropic"), 1.5
+
+
+def _radial(h_out):
+    def build(n):
+        half = RADIAL["half"]
+        t = Terrain.from_dem(np.zeros((n, n)), dx=2 * half / n, x0=-half, y0=-half)
+        X, Y = np.meshgrid(t.x, t.y)
+        h = np.where(np.hypot(X, Y) < RADIAL["r0"], RADIAL["h_in"], h_out)
+        return Scene(t, h, boundary="open"), SHALLOW_WATER, RADIAL["t_end"]
+    return build
+
+
+_REFERENCES: dict = {}
+
+
+def _radial_truth(h_out):
+    def truth(t):
+        if h_out not in _REFERENCES:
+            _REFERENCES[h_out] = radial_dam_break(RADIAL["h_in"], RADIAL["r0"], h_out, RADIAL["t_end"],
+                                                  RADIAL["half"] * math.sqrt(2.0) + 0.05, n=8000)
+        r, h = _REFERENCES[h_out]
+        X, Y = np.meshgrid(t.x, t.y)
+        return np.interp(np.hypot(X, Y), r, h)
+    return truth
+
+
+# Mangeney: the window starts at x = -15 m, beyond the reach of the finite reservoir's emptying upslope end
+PROBLEMS = {
+    "ritter": Problem("ritter", (100, 200, 400, 800, 1600), (100, 200, 400),
+                      _ritter, lambda t: cell_average(lambda x: ritter(x, 6.0, 5.0, 0.005, 9.81), t.x, t.dx)[None],
+                      "Ritter dam break, dry bed, 1-D"),
+    "mangeney": Problem("mangeney", (100, 200, 400, 800, 1600), (100, 200, 400), _mangeney,
+                        lambda t: cell_average(lambda x: mangeney(x, 2.0, 0.0, 1.0, 30.0, 20.0, 1.0), t.x,
+                                               t.dx)[None],
+                        "Mangeney dam break on a rough incline, 1-D"),
+    "cap": Problem("cap", (100, 200, 400, 800, 1600), (100, 200, 400), _cap,
+                   lambda t: cell_average(lambda x: parabolic_cap(x, 1.5, 0.1, 1.0, 40.0, 30.0, 1.0), t.x,
+                                          t.dx)[None],
+                   "Savage-Hutter parabolic cap on a plane, 1-D"),
+    "radial_wet": Problem("radial_wet", (25, 50, 100, 200, 400), (25, 50), _radial(0.1), _radial_truth(0.1),
+                          "circular dam break, wet bed (h = 0.1 m outside), 2-D"),
+    "radial_nearly_dry": Problem("radial_nearly_dry", (25, 50, 100, 200, 400), (25, 50), _radial(1e-3),
+                                 _radial_truth(1e-3), "circular dam break, nearly dry bed (1 mm), 2-D"),
+    "radial_dry": Problem("radial_dry", (25, 50, 100, 200, 400), (25, 50), _radial(0.0), _radial_truth(0.0),
+                          "circular dam break, dry bed, 2-D"),
+}
+
+
+def _window(problem: Problem, t: Terrain) -> np.ndarray:
+    if problem.name == "mangeney":
+        return np.broadcast_to(t.x > -15.0, t.shape)
+    return np.ones(t.shape, bool)
+
+
+def rel_l1(h, exact, w) -> float:
+    return float(np.abs(h - exact)[w].sum() / np.abs(exact)[w].sum())
+
+
+def run_solver(problem: Problem, n: int, order: int, repeat: int):
+    """(error, median wall s, steps) of :func:`solver.simulate`."""
+    scene, mat, t_end = problem.build(n)
+    times, r = [], None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        r = simulate(scene, mat, t_end, order=order, stop_at_rest=False, track_maxima=False)
+        times.append(time.perf_counter() - t0)
+    exact = problem.truth(scene.terrain)
+    return rel_l1(r.depth, exact, _window(problem, scene.terrain)), float(np.median(times)), r.steps
+
+
+def run_twin(problem: Problem, n: int, repeat: int):
+    """(error, median wall s, steps) of the NumPy twin's first-order step in a plain time loop."""
+    scene, mat, t_end = problem.build(n)
+    p = make_setup(scene, mat, 1)
+    state = initial_state(scene, mat, p)
+    args = (p.aux, p.fx, p.fy, scene.walls, state.lam, (p.k_act, p.k_pass), p.mode, p.tanphi, p.sin_phi_int,
+            p.visc, p.h_dry, p.open_x, p.open_y)
+    kw = dict(curvature=False, transverse=p.transverse, h_tol=p.h_tol)
+    times = []
+    for _ in range(repeat):
+        q, t, steps = state.q.copy(), 0.0, 0
+        t0 = time.perf_counter()
+        while t < t_end:
+            q_new, dt = reference.step(q, *args, cfl=0.8, **kw)
+            if dt <= 0.0:
+                break
+            if t + dt > t_end:
+                dt = t_end - t
+                q_new, dt = reference.step(q, *args, dt=dt, **kw)
+            q, t, steps = q_new, t + dt, steps + 1
+        times.append(time.perf_counter() - t0)
+    exact = problem.truth(scene.terrain)
+    return rel_l1(q[0], exact, _window(problem, scene.terrain)), float(np.median(times)), steps
+
+
+def observed(errors) -> list:
+    e = np.asarray(errors, float)
+    return [math.nan] + list(np.log2(e[:-1] / e[1:]))
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(prog="python -m studies.work_precision", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parents[1] / "docs" / "figures")
+    ap.add_argument("--quick", action="store_true", help="the smallest resolution of each problem, once")
+    ap.add_argument("--problems", nargs="*", default=list(PROBLEMS), choices=list(PROBLEMS))
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--threads", type=int, default=1, help="numba threads (default 1: one thread each)")
+    args = ap.parse_args(argv)
+    import numba
+    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
+    repeat = 1 if args.quick else args.repeat
+    args.out.mkdir(parents=True, exist_ok=True)
+    try:
+        import clawpack.pyclaw  # noqa: F401
+        pyclaw = "PyClaw is installed, but this study does not drive it yet: its curves are left out"
+    except ImportError:
+        pyclaw = "PyClaw is not installed (pip install .[bench], which needs gfortran): its curves are left out"
+    lines = [f"work-precision study: {numba.get_num_threads()} numba thread(s), median of {repeat} run(s), "
+             f"compile time excluded; {pyclaw}", ""]
+    print(lines[0])
+    results = {}
+    for name in args.problems:
+        prob = PROBLEMS[name]
+        sizes = prob.sizes[:1] if args.quick else prob.sizes
+        for order in (1, 2):                                  # compile (or load) every kernel before timing
+            sc, mat, _ = prob.build(sizes[0])
+            simulate(sc, mat, 1e-3, order=order, stop_at_rest=False, track_maxima=False)
+        rows = {}
+        for label, fn, ns in (("order 1", lambda n: run_solver(prob, n, 1, repeat), sizes),
+                              ("order 2", lambda n: run_solver(prob, n, 2, repeat), sizes),
+                              ("NumPy twin, order 1", lambda n: run_twin(prob, n, repeat),
+                               [n for n in sizes if n in prob.twin_sizes])):
+            rows[label] = [(n, *fn(n)) for n in ns]
+        results[name] = rows
+        lines.append(f"{name}: {prob.description}")
+        lines.append(f"  {'solver':<22}{'N':>6}{'L1 error':>12}{'order':>7}{'wall s':>10}{'steps':>8}")
+        for label, rs in rows.items():
+            for (n, err, wall, steps), p in zip(rs, observed([r[1] for r in rs])):
+                lines.append(f"  {label:<22}{n:>6}{err:>12.4g}{p:>7.2f}{wall:>10.4g}{steps:>8}")
+        lines.append("")
+        print("\n".join(lines[-(3 + sum(len(r) for r in rows.values())):]))
+        if not args.quick:
+            _figure(args.out / f"work_precision_{name}.png", prob, rows)
+    (args.out / "work_precision.txt").write_text("\n".join(lines) + "\n")
+    print(f"wrote {args.out / 'work_precision.txt'}")
+    return results
+
+
+def _figure(path: Path, prob: Problem, rows: dict) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(5.5, 4.2))
+    for label, rs in rows.items():
+        if rs:
+            ax.loglog([r[2] for r in rs], [r[1] for r in rs], "o-", label=label)
+    ax.set_xlabel("wall time of the solve (s, one thread)")
+    ax.set_ylabel("relative L1 error of the depth")
+    ax.set_title(prob.description, fontsize=9)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    main()
