@@ -6,16 +6,15 @@ precisely why not.  After every step the active box is scanned (one pass, thread
 
 * **finite state**: every conserved variable of every cell finite;
 * **positivity**: no depth below zero (the scheme clips round-off below ``-h_tol`` and counts it);
-* **a physical speed**: no cell deeper than the flow depth ``h_flow`` (the arrival depth, 1e-3 of the deepest
-  release by default) faster than :func:`speed_bound` (with :data:`SPEED_TOLERANCE`), and no film deeper than
-  ``h_dry`` faster than that bound plus ``g t``;
+* **a physical speed**: no cell deeper than ``h_dry`` faster than ``V + g t`` (:func:`speed_bound`, ``t`` the
+  time since release);
 
 and the step itself must be finite and no shorter than :func:`step_floor` (unless it lands on a time asked for).
 At the end the volume balance ``|V0 + V_dilated - V - V_out| / V0`` must hold to :data:`MASS_TOLERANCE`.  A failed
 check raises :class:`InstabilityError` naming the check, the step, the time and the cell.
 
-The speed bound
----------------
+The speed bounds
+----------------
 No material point of the exact equations moves faster than it could by starting at the release's dry-front speed
 and falling freely down the whole scene.  On a flat bed a dam break's front moves at the dry-front speed
 ``2 c0`` with ``c0 = sqrt(k g h0)`` (Ritter), the fastest any point of a released column reaches from its pressure;
@@ -28,21 +27,21 @@ magnitude.  Known limit: a pile that deepens far beyond its release depth on con
 principle send out a wave faster than its release's; the bound does not count that energy, which came from the
 drop.
 
-Numerical diffusion bends the bound a little for the flow too.  In a sheet sliding down a slope steeper than its
-friction every material point moves at ``a t``, and the scheme keeps that velocity exactly (it mixes equal
-velocities), but its diffusion smears the sheet's tail upstream of where its material is, so a tail cell reaches
-the bottom of the scene later, and faster, than any material point could: 12.66 m/s against a bound of 12.65 m/s
-at 0.4 % of the release depth (a 1e-6 m film on a 60-degree, 4.8 m plane, second order, 48 cells), and 4 % over at
-2.4 % of the release depth on a grid of four cells (the property tests found it: the smearing is a cell or two
-whatever the grid).  The check allows :data:`SPEED_TOLERANCE` over ``V`` for that; the store keeps each member's
-``peak_speed`` and ``speed_bound``, so that what a study's members do within the tolerance is there to read.
+``V`` is a bound on material points, and an Eulerian scheme does not keep its material points in place.  In a sheet
+sliding down a slope steeper than its friction every point moves at ``a t``, and the scheme keeps that velocity
+exactly (it mixes equal velocities), but its numerical diffusion smears the sheet's tail upstream of where its
+material is: a tail cell still holds mass, moving at ``a t``, after the sheet has physically left, and ``a t``
+grows past ``V`` while the mass in the cell decays geometrically.  The property tests found it at 17 % over ``V``
+at 0.13 % of the release depth on a 4-cell, 2.4 m slope at t = 1.5 s; the stress study's bare 50-degree plane
+reached 47.7 m/s at 5e-12 m against V = 48.3 m/s.  No tolerance on ``V`` holds for every grid, so ``V`` is recorded
+(``Result.speed_bound``, the store's ``speed_bound`` beside ``peak_speed``), not enforced.
 
-Films are held to ``V + g t`` instead: no material point gains more than ``g`` a second.  A sheet sliding down a
-slope steeper than its friction accelerates uniformly, ``v = a t`` at every point, and leaves the scene; the
-scheme's numerical diffusion keeps a remnant of 1e-6-1e-5 of the release depth in the last cells after the sheet
-has physically left, still moving at ``a t`` (the stress study's bare 50-degree plane: 47.7 m/s at 7.5 s, 5e-12 m
-deep, where free fall down the whole scene reaches 48.3 m/s).  That is a property of any Eulerian scheme, not an
-instability; what is checked is that films obey the exact scheme's kinematics (and cells with depth its energy).
+What the scheme does keep is the kinematic bound ``V + g t``: gravity adds at most ``g dt`` a step, and the speed
+limit of :func:`solver.sources.speed_limit` holds every cell to its neighbours' dry-front speeds plus that.  Its
+failure is an instability (the thin-film velocities of 1e2-1e13 m/s this module was written to catch).  It does
+not catch a step that is too long for its source (a resting film's 20 s step gave it ``a t`` = 180 m/s on a scene
+whose ``V`` is 11 m/s: kinematically possible, not where it stood): that was fixed by the step's cap
+(:func:`solver.steppers.fall_limit`), and ``peak_speed`` against ``speed_bound`` shows it where it recurs.
 """
 
 from __future__ import annotations
@@ -55,7 +54,6 @@ from numba import njit, prange
 from .state import H, HU, HV
 
 MASS_TOLERANCE = 1e-9      # relative; the balance is round-off, 1e-14-1e-12 per run in the tests
-SPEED_TOLERANCE = 1.1     # over the speed bound, for the smeared tail of a sliding sheet (module docstring)
 STEP_FLOOR = 1e-3          # a step below this fraction of the bound's CFL step has a signal speed 1000x physical
 
 
@@ -92,14 +90,12 @@ def step_floor(terrain, bound: float, cfl: float, h_max: float, k_pass: float) -
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def scan(q, h_dry, h_flow, j0, j1, i0, i1):
-    """(non-finite values, smallest depth, largest speed of the cells deeper than ``h_dry``, largest speed of the
-    cells deeper than ``h_flow``) over the box."""
+def scan(q, h_dry, j0, j1, i0, i1):
+    """(non-finite values, smallest depth, largest speed of the cells deeper than ``h_dry``) over the box."""
     nq = q.shape[0]
     bad = 0
     hmin = math.inf
-    vfilm = 0.0
-    vflow = 0.0
+    vmax = 0.0
     for jj in prange(j1 - j0):
         j = j0 + jj
         for i in range(i0, i1):
@@ -109,21 +105,17 @@ def scan(q, h_dry, h_flow, j0, j1, i0, i1):
             h = q[H, j, i]
             hmin = min(hmin, h)
             if h > h_dry:
-                s = math.sqrt(q[HU, j, i] ** 2 + q[HV, j, i] ** 2) / h
-                vfilm = max(vfilm, s)
-                if h > h_flow:
-                    vflow = max(vflow, s)
-    return bad, hmin, vfilm, vflow
+                vmax = max(vmax, math.sqrt(q[HU, j, i] ** 2 + q[HV, j, i] ** 2) / h)
+    return bad, hmin, vmax
 
 
 class Health:
     """The checks of one run (module docstring); :meth:`after_step` raises :class:`InstabilityError`."""
 
-    def __init__(self, terrain, depth, k_pass: float, cfl: float, h_dry: float, h_tol: float, h_flow: float,
-                 speed0: float = 0.0):
+    def __init__(self, terrain, depth, k_pass: float, cfl: float, h_dry: float, h_tol: float, speed0: float = 0.0):
         self.terrain = terrain
-        self.h_dry, self.h_tol, self.h_flow = h_dry, h_tol, max(h_flow, h_dry)
-        self.bound = SPEED_TOLERANCE * speed_bound(terrain, depth, k_pass, speed0)
+        self.h_dry, self.h_tol = h_dry, h_tol
+        self.bound = speed_bound(terrain, depth, k_pass, speed0)
         self.floor = step_floor(terrain, self.bound, cfl, float(depth.max()), k_pass)
 
     def _fail(self, check, step, t, j, i, value, limit, detail):
@@ -141,9 +133,9 @@ class Health:
                                    detail=f"dt = {dt:.3g} s is below the floor {self.floor:.3g} s (a signal speed "
                                           f"1000x the bound {self.bound:.4g} m/s)")
         j0, j1, i0, i1 = box
-        bad, hmin, vfilm, vflow = scan(q, self.h_dry, self.h_flow, j0, j1, i0, i1)
-        film_bound = self.bound + float(self.terrain.g) * t
-        if bad == 0 and hmin >= -self.h_tol and vflow <= self.bound and vfilm <= film_bound:
+        bad, hmin, vmax = scan(q, self.h_dry, j0, j1, i0, i1)
+        limit = self.bound + float(self.terrain.g) * t
+        if bad == 0 and hmin >= -self.h_tol and vmax <= limit:
             return
         sub = q[:, j0:j1, i0:i1]
         if bad:
@@ -154,18 +146,12 @@ class Health:
             j, i = np.unravel_index(np.argmin(sub[H]), sub[H].shape)
             self._fail("positivity", step, t, j0 + j, i0 + i, hmin, 0.0, f"depth {hmin:.3g} m < 0")
         h = sub[H]
-        flow = vflow > self.bound
-        deep = self.h_flow if flow else self.h_dry
         with np.errstate(invalid="ignore", divide="ignore"):
-            s = np.where(h > deep, np.hypot(sub[HU], sub[HV]) / np.where(h > deep, h, 1.0), 0.0)
+            s = np.where(h > self.h_dry, np.hypot(sub[HU], sub[HV]) / np.where(h > self.h_dry, h, 1.0), 0.0)
         j, i = np.unravel_index(np.argmax(s), s.shape)
-        if flow:
-            self._fail("speed bound", step, t, j0 + j, i0 + i, vflow, self.bound,
-                       f"speed {vflow:.4g} m/s at depth {h[j, i]:.3g} m exceeds the scene's bound {self.bound:.4g} "
-                       f"m/s (free fall down its drop plus the release's dry-front speed)")
-        self._fail("speed bound", step, t, j0 + j, i0 + i, vfilm, film_bound,
-                   f"a film's speed {vfilm:.4g} m/s at depth {h[j, i]:.3g} m exceeds the scene's bound plus g t, "
-                   f"{film_bound:.4g} m/s")
+        self._fail("speed bound", step, t, j0 + j, i0 + i, vmax, limit,
+                   f"speed {vmax:.4g} m/s at depth {h[j, i]:.3g} m exceeds V + g t = {limit:.4g} m/s (V = "
+                   f"{self.bound:.4g} m/s: free fall down the scene's drop plus the release's dry-front speed)")
 
     @staticmethod
     def at_end(mass_error: float, step: int, t: float) -> None:

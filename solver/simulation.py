@@ -183,7 +183,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     max_wall_time : wall-clock seconds after which the run ends with ``stop_reason = "wall_time"`` (None: no limit).
     progress : called as ``progress(t)`` after every step (a progress bar over simulated time; None: nothing).
     check : after every step, check that the state is finite, no depth is negative, no cell is faster than the
-        scene's physical bound and the step has not collapsed, and at the end that the volume balances
+        scene's kinematic bound and the step has not collapsed, and at the end that the volume balances
         (:mod:`solver.health`); a failed check raises :class:`~solver.health.InstabilityError` naming the check,
         the step, the time and the cell.
     """
@@ -246,8 +246,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         speed0 = float(np.max(np.hypot(*np.broadcast_arrays(*scene.velocity))))
     health = None
     if check:
-        health = Health(terrain, scene.depth, setup.k_pass, float(cfl), setup.h_dry, setup.h_tol, arrival_depth,
-                        speed0)
+        health = Health(terrain, scene.depth, setup.k_pass, float(cfl), setup.h_dry, setup.h_tol, speed0)
 
     def footprint():
         """Index limits of the cells thicker than the deposit threshold (None: none are)."""

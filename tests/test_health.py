@@ -8,7 +8,7 @@ import pytest
 
 import solver
 from solver import InstabilityError, Material, Terrain, simulate
-from solver.health import MASS_TOLERANCE, SPEED_TOLERANCE, Health, speed_bound
+from solver.health import MASS_TOLERANCE, Health, speed_bound
 from solver.state import H, HU
 from studies.stress import stress_scene
 
@@ -17,7 +17,7 @@ def _plane_health(slope=30.0, depth=1.0, n=20, dx=1.0):
     t = Terrain.from_dem(np.broadcast_to(-math.tan(math.radians(slope)) * np.arange(n) * dx, (8, n)).copy(), dx=dx)
     h0 = np.zeros(t.shape)
     h0[3:5, 3:5] = depth
-    health = Health(t, h0, k_pass=1.0, cfl=0.8, h_dry=1e-6 * depth, h_tol=1e-12 * depth, h_flow=1e-3 * depth)
+    health = Health(t, h0, k_pass=1.0, cfl=0.8, h_dry=1e-6 * depth, h_tol=1e-12 * depth)
     q = np.zeros((3,) + t.shape)
     q[H] = h0
     return t, health, q
@@ -28,22 +28,21 @@ def test_the_speed_bound_is_free_fall_down_the_scene_plus_the_dry_front_speed():
     drop = math.tan(math.radians(30.0)) * 19 * 1.0           # first to last cell centre
     assert float(np.ptp(t.z)) == pytest.approx(drop, rel=1e-9)
     free_fall = 2 * math.sqrt(t.g * 2.0) + math.sqrt(2 * t.g * drop)
-    assert speed_bound(t, np.full(t.shape, 2.0), 1.0) == pytest.approx(free_fall, rel=1e-12)
-    assert health.bound == pytest.approx(SPEED_TOLERANCE * free_fall, rel=1e-12)
+    assert health.bound == pytest.approx(free_fall, rel=1e-12)
     assert speed_bound(t, np.zeros(t.shape), 1.0) == pytest.approx(math.sqrt(2 * t.g * drop))
 
 
 @pytest.mark.parametrize("corrupt, check", [
     (lambda q, b: q.__setitem__((HU, 4, 7), math.nan), "finite state"),
     (lambda q, b: q.__setitem__((H, 4, 7), -1e-6), "positivity"),
-    (lambda q, b: q.__setitem__((HU, 4, 7), q[H, 4, 7] * 1.01 * b), "speed bound"),
+    (lambda q, b: q.__setitem__((HU, 4, 7), q[H, 4, 7] * 1.01 * b), "speed bound"),   # b = V + g t
 ])
 def test_each_check_names_the_step_time_and_cell(corrupt, check):
     t, health, q = _plane_health()
     q[H, 4, 7] = 0.5
     box = (0, t.shape[0], 0, t.shape[1])
     health.after_step(q, box, 5, 0.25, 0.01, 1.0)           # the healthy state passes
-    corrupt(q, health.bound)
+    corrupt(q, health.bound + t.g * 0.26)
     with pytest.raises(InstabilityError) as info:
         health.after_step(q, box, 6, 0.26, 0.01, 1.0)
     e = info.value
@@ -52,18 +51,16 @@ def test_each_check_names_the_step_time_and_cell(corrupt, check):
     assert f"{check} failed at step 6, t = 0.26 s in cell (j, i) = (4, 7)" in str(e)
 
 
-def test_a_fast_film_is_held_to_the_bound_plus_g_t_and_a_flow_to_the_bound():
+def test_the_speed_bound_grows_with_g_t():
+    """V bounds material points; a cell may hold a smeared remnant at the sheet's a t (solver.health), so what is
+    enforced is V + g t: what no material point can exceed in time, and what a thin-film instability exceeds."""
     t, health, q = _plane_health()
     box = (0, t.shape[0], 0, t.shape[1])
-    q[H, 4, 10] = 1e-5                                       # a film: above h_dry, below h_flow
+    q[H, 4, 10] = 1e-5
     q[HU, 4, 10] = q[H, 4, 10] * (health.bound + 0.5 * t.g * 1.0)
-    health.after_step(q, box, 9, 1.0, 0.01, 1.0)             # within bound + g t at t = 1 s
-    with pytest.raises(InstabilityError, match="a film's speed"):
+    health.after_step(q, box, 9, 1.0, 0.01, 1.0)             # within V + g t at t = 1 s
+    with pytest.raises(InstabilityError, match="exceeds V \\+ g t"):
         health.after_step(q, box, 9, 0.1, 0.01, 1.0)         # not at t = 0.1 s
-    q[H, 4, 10] = 0.1                                        # the same speed with depth: a flow
-    q[HU, 4, 10] = 0.1 * (health.bound + 0.5 * t.g * 1.0)
-    with pytest.raises(InstabilityError, match="exceeds the scene's bound"):
-        health.after_step(q, box, 9, 1.0, 0.01, 1.0)
 
 
 def test_a_collapsed_step_fails_unless_it_lands_on_a_time_asked_for():
@@ -90,11 +87,11 @@ def test_a_film_at_rest_on_a_steep_plane_does_not_outrun_free_fall(order):
     """A 1e-6 m film's wave speed is near zero, so its CFL step was the whole run: the first step of 20 s gave it
     g_bed 20 s = 180 m/s on a 4.8 m plane whose free fall reaches 11 m/s (the stress study's members 9, 11, 12, 35,
     37 were unstable at step 1).  The step is now capped by gravity's acceleration (solver.steppers.fall_limit).
-    Second order comes to 12.66 m/s at the bottom against free fall's 12.65 (the smeared tail, solver.health)."""
+    Second order comes to 12.66 m/s at the bottom against V = 12.65 m/s (the smeared tail, solver.health)."""
     sc = stress_scene(0.1, slope=60.0, release_depth=1e-6, relief=0.0)
     r = simulate(sc, Material(phi_bed=10.0, phi_int=30.0), 20.0, order=order)     # raises if a check fails
     assert r.steps > 10
-    assert float(np.nanmax(r.max_speed)) <= SPEED_TOLERANCE * speed_bound(sc.terrain, sc.depth, 1.0)
+    assert float(np.nanmax(r.max_speed)) <= 1.05 * speed_bound(sc.terrain, sc.depth, 1.0)      # 16x before
     assert r.mass_error < 1e-12
 
 

@@ -10,7 +10,7 @@ import xarray as xr
 from ensemble import store
 from ensemble.cli import main
 from ensemble.status import STATUS_DONE, STATUS_INVALID
-from solver.health import MASS_TOLERANCE, SPEED_TOLERANCE
+from solver.health import MASS_TOLERANCE
 
 STRESS = Path(__file__).resolve().parents[2] / "studies" / "stress.toml"
 SAMPLE = 32
@@ -34,7 +34,7 @@ def test_a_sample_of_the_stress_study_has_no_unstable_member(tmp_path, capsys):
         assert f"{int((~done).sum())} invalid" in text.err
     m = ds.isel(member=np.flatnonzero(done))
     assert np.all(m["mass_error"].values <= MASS_TOLERANCE)
-    assert np.all(m["peak_speed"].values <= SPEED_TOLERANCE * m["speed_bound"].values)
+    assert np.all(m["peak_speed"].values <= m["speed_bound"].values + 9.81 * m["stop_time"].values)
     assert np.all(np.isfinite(m["volume"].values)) and np.all(m["steps"].values > 0)
     # the sample spans what the study is for: both orders, films and deep releases, small and large cells
     for name, lo, hi in (("order", 1, 2), ("release_depth", 1e-4, 1.0), ("dx", 1.0, 10.0), ("slope", 20, 55)):
