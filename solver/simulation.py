@@ -321,15 +321,11 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         deposition.at_rest(last_moving)
 
     h = q[H].copy()
-    if health is not None:
-        mass_final = float(np.sum(h * area))
-        Health.at_end(abs(mass0 + float(pore.volume_change) - mass_final - outflow) / mass0 if mass0 else 0.0,
-                      steps, t)
     with np.errstate(invalid="ignore", divide="ignore"):
         wet = h > setup.h_dry
         u = np.where(wet, q[HU] / np.where(wet, h, 1.0), 0.0)
         v = np.where(wet, q[HV] / np.where(wet, h, 1.0), 0.0)
-    return Result(
+    result = Result(
         depth=h, u=u, v=v, time=t, steps=steps, cell_updates=int(cell_updates), stop_reason=reason,
         max_depth=maxima.max_depth if maxima else None, max_speed=maxima.max_speed if maxima else None,
         arrival_time=maxima.arrival_time if maxima else None, mass_initial=mass0,
@@ -355,3 +351,6 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
                       curvature=setup.curvature, transverse=setup.transverse, y_sweep=setup.do_y,
                       pore_pressure=pore.name is not None, pore_model=pore.name),
     )
+    if health is not None:
+        Health.at_end(result.mass_error, steps, t)
+    return result

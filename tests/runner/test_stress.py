@@ -35,6 +35,10 @@ def test_a_sample_of_the_stress_study_has_no_unstable_member(tmp_path, capsys):
     m = ds.isel(member=np.flatnonzero(done))
     assert np.all(m["mass_error"].values <= MASS_TOLERANCE)
     assert np.all(m["peak_speed"].values <= m["speed_bound"].values + 9.81 * m["stop_time"].values)
+    # the material-point bound V is recorded, not enforced: a sliding sheet's smeared tail may pass it (solver.health;
+    # 26 of the whole study's 1720 done members, by at most 11 %), a blow-up passes it by orders of magnitude
+    ratio = m["peak_speed"].values / m["speed_bound"].values
+    assert (ratio > 1.0).sum() <= 2 and ratio.max() < 1.25
     assert np.all(np.isfinite(m["volume"].values)) and np.all(m["steps"].values > 0)
     # the sample spans what the study is for: both orders, films and deep releases, small and large cells
     for name, lo, hi in (("order", 1, 2), ("release_depth", 1e-4, 1.0), ("dx", 1.0, 10.0), ("slope", 20, 55)):
