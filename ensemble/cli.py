@@ -151,10 +151,10 @@ def _run(args) -> int:
           f"{rep.members_per_minute:.1f} members/min, {100 * rep.overhead_fraction:.1f} % of worker time "
           f"outside the solver ({100 * rep.idle_fraction:.1f} % outside any task: scheduling, writes, idle tail)")
     print(f"results: {args.out}  (runout open {args.out}; xarray.open_zarr({str(args.out)!r}))")
+    from .status import STATUS_NAMES
     from .store import open_status
-    from .stats import STATUSES
     status = open_status(args.out)[1]
-    not_done = {name: int((status == code).sum()) for code, name in enumerate(STATUSES) if name not in
+    not_done = {name: int((status == code).sum()) for code, name in enumerate(STATUS_NAMES) if name not in
                 ("pending", "done")}
     if any(not_done.values()):
         what = ", ".join(f"{n} {k}" for k, n in not_done.items() if n)
@@ -290,7 +290,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.set_defaults(func=_scene)
     r = sub.add_parser("run", help="run (or resume) an ensemble study into a zarr store",
                        epilog="exit status: 0 every member done; 2 bad input (nothing run or changed); 3 the run "
-                              "finished and the store holds members not done (failed, invalid or unstable); 130 interrupted")
+                              "finished and the store holds members not done (failed, invalid or unstable); 130 "
+                              "interrupted")
     r.add_argument("study", help="study file (TOML)")
     r.add_argument("--out", required=True, help="results store (RESULTS.zarr)")
     r.add_argument("--workers", type=int, default=None, help="local workers (default: all cores)")

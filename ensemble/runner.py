@@ -26,7 +26,7 @@ from solver.simulation import check_gauges
 from . import cost, store
 from .inputs import member_path, member_scene, warm_up_inputs
 from .params import member_hash, members, varied
-from .status import STATUS_DONE, STATUS_FAILED, STATUS_INVALID, STATUS_MEANINGS, STATUS_UNSTABLE
+from .status import STATUS_DONE, STATUS_FAILED, STATUS_INVALID, STATUS_NAMES, STATUS_UNSTABLE
 from .study import Study
 from .task import failed_member, reference_footprint, run_member, solver_version
 
@@ -324,7 +324,7 @@ def _run_locked(study, out, workers, remote, retry_failed, batch, progress, tabl
     t_setup = time.perf_counter()
     run_id = f"{time.time():.6f}-{os.getpid()}"
     computed, n_done, n_failed, solver_time, task_time = [], 0, 0, 0.0, 0.0
-    counts = dict.fromkeys(STATUS_MEANINGS.split()[1:], 0)
+    counts = dict.fromkeys(STATUS_NAMES[1:], 0)
     t0, nw = None, 0
     try:
         nw = max(1, len(client.scheduler_info(n_workers=-1).get("workers", {})))
@@ -382,7 +382,7 @@ def _run_locked(study, out, workers, remote, retry_failed, batch, progress, tabl
                 computed.append(i)
                 task_time += float(ds1.attrs.get("task_wall_time", 0.0))
                 code = int(ds1["status"].values[0])
-                counts[STATUS_MEANINGS.split()[code]] += 1
+                counts[STATUS_NAMES[code]] += 1
                 if code == STATUS_DONE:
                     n_done += 1
                     solver_time += float(ds1["wall_time"].values[0])

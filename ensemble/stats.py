@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from .status import STATUS_DONE, STATUS_MEANINGS
+from .status import STATUS_DONE, STATUS_NAMES
 
 
 def parameter_names(ds: xr.Dataset) -> list[str]:
@@ -141,7 +141,8 @@ def summary(ds: xr.Dataset) -> str:
     st = ds["status"].values
     names = parameter_names(ds)
     lines = [ds.attrs.get("title", "runout ensemble"),
-             f"  {st.size} members: {status_counts(st)}; design {ds.attrs.get('design')} (seed {ds.attrs.get('seed')}), "
+             f"  {st.size} members: {status_counts(st)}; design {ds.attrs.get('design')} "
+             f"(seed {ds.attrs.get('seed')}), "
              f"created {ds.attrs.get('created')} by {ds.attrs.get('source')}"]
     for n in names:
         v = ds[n].values
@@ -264,7 +265,7 @@ def _stopping(ds: xr.Dataset) -> list[str]:
 
 # ---- the members as a pandas table, and one cell of the maps
 
-STATUSES = STATUS_MEANINGS.split()             # code 0, 1, ... -> pending, done, failed, invalid, unstable
+STATUSES = STATUS_NAMES                        # code 0, 1, ... -> pending, done, failed, invalid, unstable
 MAP_DIMS = ("member", "y", "x")
 QUANTILES = (0.05, 0.5, 0.95)
 
@@ -325,9 +326,10 @@ def units(ds) -> dict[str, str]:
 def table(ds) -> pd.DataFrame:
     """One row per member of a store (a Dataset from ``xarray.open_zarr``, or the store's path), indexed by
     member: ``hash``; ``status`` (a category: pending, done, failed, invalid, unstable; :mod:`ensemble.status`) and
-    ``reason`` (why a member is not done, "" for the others); every parameter, varied or shared by all members; every scalar result (``runout``,
-    ``travel_angle``, ``deposit_area``, ``volume``, ``max_thickness``, ``stop_time``, ``stop_rule`` (a category
-    named by the rule), ``mass_error``, ``wall_time``, ``steps``, ...).  Results of members that are not done are
+    ``reason`` (why a member is not done, "" for the others); every parameter, varied or shared by all members;
+    every scalar result (``runout``, ``travel_angle``, ``deposit_area``, ``volume``, ``max_thickness``,
+    ``stop_time``, ``stop_rule`` (a category named by the rule), ``mass_error``, ``peak_speed``, ``speed_bound``,
+    ``wall_time``, ``steps``, ...).  Results of members that are not done are
     NaN (-1 for the integer counts).  Units: ``df.attrs["units"]`` (see :func:`units`).
 
     Only the per-member variables are read, never the maps.

@@ -14,4 +14,5 @@ Every status but done carries its reason in the store.
 
 STATUS_PENDING, STATUS_DONE, STATUS_FAILED, STATUS_INVALID, STATUS_UNSTABLE = 0, 1, 2, 3, 4
 STATUS_MEANINGS = "pending done failed invalid unstable"
-STATUS_CODES = list(range(len(STATUS_MEANINGS.split())))
+STATUS_NAMES = STATUS_MEANINGS.split()          # by code
+STATUS_CODES = list(range(len(STATUS_NAMES)))

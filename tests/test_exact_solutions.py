@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from studies.exact_solutions import cell_average, mangeney, mangeney_front, observed_orders, parabolic_cap, rel_l1, ritter
+from studies.exact_solutions import (cell_average, mangeney, mangeney_front, observed_orders, parabolic_cap, rel_l1,
+                                     ritter)
 from solver import Material, Scene, Terrain, simulate
 
 RES = (200, 400, 800)
