@@ -1,6 +1,6 @@
 """Throughput benchmark: million cell updates per second of the numba solver against a plain NumPy twin.
 
-    python -m studies.throughput [--sizes 64 128 256 512 1024] [--steps 40] [--repeat 3]
+    python -m studies.throughput [--sizes 64 128 256 512 1024 2048] [--steps 40] [--repeat 3]
 
 Scene: a fully wet square grid on a 35 deg plane (steeper than phi_bed = 29 deg, so every cell moves and no
 face is held), dry DFE (lambda = 0), depth 5 cm with 20 % random relief, walls on all edges.  For each size it
@@ -10,7 +10,10 @@ threads, and the NumPy twin of the first-order step (solver.reference) in the sa
 gives, on a wet debris grid (one thread, first order), the cost of each pore-pressure model: the run's rate with λ
 constant, with the paper's closure (snout flags and relaxation, no ramp) and with the dilatancy model
 (solver.dilatancy: transport of hm and hλ by the step's mass fluxes and the source step), and the model's own
-kernels timed alone, in ns per cell update.  The rates are whole
+kernels timed alone, in ns per cell update.  A third table sets the first-order rate beside an in-run yardstick,
+a bare first-order shallow-water HLL kernel written plainly in numba (:func:`bare_hll_step`), and beside the memory
+roof: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move (:func:`bytes_per_update`).
+The rates are whole
 runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone for the CFL
 bound and the copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 % between
 runs.
@@ -19,6 +22,7 @@ runs.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import platform
 import time
@@ -91,6 +95,106 @@ def process_ns(n, material, model, calls, repeat) -> float:
     return float(np.median(times)) / (calls * n * n) * 1e9
 
 
+@numba.njit(cache=True, error_model="numpy", fastmath=False)
+def _hll(hl, ul, vl, hr, ur, vr, g):
+    """Plain HLL flux of shallow water across an x face (Einfeldt speeds); returns (F_h, F_u, F_v, |S|max)."""
+    cl, cr = math.sqrt(g * hl), math.sqrt(g * hr)
+    sl, sr = min(ul - cl, ur - cr), max(ul + cl, ur + cr)
+    fl0, fl1, fl2 = hl * ul, hl * ul * ul + 0.5 * g * hl * hl, hl * ul * vl
+    fr0, fr1, fr2 = hr * ur, hr * ur * ur + 0.5 * g * hr * hr, hr * ur * vr
+    if sl >= 0.0:
+        return fl0, fl1, fl2, max(abs(sl), abs(sr))
+    if sr <= 0.0:
+        return fr0, fr1, fr2, max(abs(sl), abs(sr))
+    d = 1.0 / (sr - sl)
+    return ((sr * fl0 - sl * fr0 + sl * sr * (hr - hl)) * d,
+            (sr * fl1 - sl * fr1 + sl * sr * (hr * ur - hl * ul)) * d,
+            (sr * fl2 - sl * fr2 + sl * sr * (hr * vr - hl * vl)) * d, max(abs(sl), abs(sr)))
+
+
+@numba.njit(parallel=True, cache=True, error_model="numpy")
+def bare_hll_step(q, qn, dt, dx, g):
+    """One first-order step of wet shallow water on a flat bed with reflecting edges, written plainly: each cell
+    computes its four face fluxes (so every face twice) and updates from them.  The in-run yardstick: what a numba
+    kernel of the same method family reaches here with none of the debris-flow physics."""
+    ny, nx = q.shape[1], q.shape[2]
+    c = dt / dx
+    for j in numba.prange(ny):
+        for i in range(nx):
+            h, u, v = q[0, j, i], q[1, j, i] / q[0, j, i], q[2, j, i] / q[0, j, i]
+            dh = dm = dn = 0.0
+            for di, dj, sgn in ((1, 0, 1.0), (-1, 0, -1.0), (0, 1, 1.0), (0, -1, -1.0)):
+                jj, ii = j + dj, i + di
+                xface = dj == 0
+                un, ut = (u, v) if xface else (v, u)
+                if 0 <= jj < ny and 0 <= ii < nx:
+                    ho = q[0, jj, ii]
+                    uo, vo = q[1, jj, ii] / ho, q[2, jj, ii] / ho
+                    uno, uto = (uo, vo) if xface else (vo, uo)
+                else:
+                    ho, uno, uto = h, -un, ut            # mirror state: a wall
+                if sgn > 0:
+                    f0, f1, f2, _ = _hll(h, un, ut, ho, uno, uto, g)
+                else:
+                    f0, f1, f2, _ = _hll(ho, uno, uto, h, un, ut, g)
+                dh += sgn * f0
+                if xface:
+                    dm += sgn * f1
+                    dn += sgn * f2
+                else:
+                    dn += sgn * f1
+                    dm += sgn * f2
+            qn[0, j, i] = h - c * dh
+            qn[1, j, i] = q[1, j, i] - c * dm
+            qn[2, j, i] = q[2, j, i] - c * dn
+
+
+def bare_rate(n, steps, repeat) -> float:
+    """Cell updates per second of :func:`bare_hll_step` on an n x n wet grid (a fixed CFL-safe step)."""
+    rng = np.random.default_rng(0)
+    q = np.zeros((3, n, n))
+    q[0] = 0.05 * (1.0 + 0.2 * rng.uniform(-1, 1, (n, n)))
+    qn = np.empty_like(q)
+    dx = 0.01
+    dt = 0.2 * dx / (math.sqrt(9.81 * q[0].max()) * 2)
+    bare_hll_step(q, qn, dt, dx, 9.81)
+    rates = []
+    for _ in range(repeat):
+        a, b = q.copy(), qn
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            bare_hll_step(a, b, dt, dx, 9.81)
+            a, b = b, a
+        rates.append(n * n * steps / (time.perf_counter() - t0))
+    return float(np.median(rates))
+
+
+def bandwidth(mb: int = 256, repeat: int = 5) -> float:
+    """The machine's memory bandwidth (bytes/s) by NumPy's copy of an array far larger than the caches (each byte
+    read once and written once, counted twice)."""
+    a = np.ones(mb * 2 ** 20 // 8)
+    b = np.empty_like(a)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        np.copyto(b, a)
+        times.append(time.perf_counter() - t0)
+    return 2 * a.nbytes / min(times)
+
+
+def bytes_per_update(n: int, order: int) -> int:
+    """The bytes a cell update must move at least: the state read and written, the terrain's fields and the face
+    geometry read (8 bytes each), the wall mask (1 byte); second order also writes and reads back its x and y face
+    fluxes and the cell coefficients of two stages.  The kernels keep everything else in cache-sized scratch."""
+    scene, mat = wet_scene(n)
+    p = make_setup(scene, mat, order)
+    state = initial_state(scene, mat, p)
+    per = 8 * (2 * state.q.shape[0] + p.aux.shape[0] + p.fx.shape[0] + p.fy.shape[0]) + 1
+    if order == 2:
+        per = 2 * per + 8 * 2 * 2 * 5          # two stages; F and G (5 components) written and read per stage
+    return int(per)
+
+
 def numpy_rate(n, steps, repeat) -> float:
     scene, mat = wet_scene(n)
     p = make_setup(scene, mat, 1)
@@ -131,6 +235,21 @@ def main(argv=None):
         rn = numpy_rate(n, max(3, steps // 4), a.repeat) if n <= a.numpy_max else float("nan")
         print(f"{n:>5}² {r11 / 1e6:8.1f} {r1a / 1e6:8.1f} {r21 / 1e6:8.1f} {r2a / 1e6:8.1f} {rn / 1e6:9.2f} "
               f"{r11 / rn:9.1f}")
+    bw = bandwidth()
+    print(f"\nyardstick and roof: a bare first-order shallow-water HLL kernel (studies.throughput.bare_hll_step) on "
+          f"the same grids, one thread; memory bandwidth {bw / 1e9:.1f} GB/s (NumPy copy); the DFE kernel's rate "
+          f"if bound by memory = bandwidth / bytes per update")
+    print(f"{'grid':>6} {'bare HLL':>9} {'o1 1thr':>8} {'o1/bare':>8} {'B/upd o1':>9} {'roof o1':>8} "
+          f"{'B/upd o2':>9} {'roof o2':>8}")
+    numba.set_num_threads(1)
+    for n in a.sizes:
+        steps = max(20, a.steps * 256 * 256 // (n * n)) if n > 256 else a.steps
+        rb = bare_rate(n, steps, a.repeat)
+        r11 = numba_rate(n, 1, 1, steps, a.repeat)
+        b1, b2 = bytes_per_update(n, 1), bytes_per_update(n, 2)
+        print(f"{n:>5}² {rb / 1e6:9.1f} {r11 / 1e6:8.1f} {r11 / rb:8.2f} {b1:9d} {bw / b1 / 1e6:8.0f} {b2:9d} "
+              f"{bw / b2 / 1e6:8.0f}")
+    numba.set_num_threads(allt)
     print("\npore-pressure models, one thread, first order: million cell updates per second of the whole run, and "
           "the model's own kernels alone (ns per cell update)")
     print(f"{'grid':>6} {'λ const':>8} {'closure':>8} {'λ const*':>9} {'dilatancy':>10} {'closure ns':>11} "

@@ -10,7 +10,9 @@ Problems (every one with the project at the equations of its exact solution):
 * ``cap``: the Savage-Hutter parabolic cap on a 40-degree plane with 30-degree friction, 1-D (t = 1.5 s);
 * ``radial_wet``, ``radial_nearly_dry``, ``radial_dry``: a circular dam break (h = 1 m inside r < 0.3 m, 0.1 m,
   1 mm or nothing outside, flat bed, t = 0.15 s) on a 2.6 m square, against the 1-D radial reference
-  :func:`studies.exact_solutions.radial_dam_break` computed here on 8000 cells.
+  :func:`studies.exact_solutions.radial_dam_break` computed here on 8000 cells;
+* the USGS flume's self-convergence (:func:`flume_self_convergence`): runout, maximum deposit thickness and arrival
+  at the 67 m gauge at cells of 0.5, 0.25 (the paper's), 0.125 and 0.0625 m, against the finest.
 
 λ0 = 1 (plain shallow water) except on the incline and the cap, which need the friction.  For each problem,
 order and resolution: the relative L1 error of the depth, the median wall time of ``--repeat`` runs of
@@ -20,7 +22,8 @@ resolutions as the baseline of the same scheme.  PyClaw, where installed (``pip 
 source and needs gfortran), is not driven by this study yet: the study says so.
 
 Writes ``work_precision.txt`` and a figure per problem (``work_precision_NAME.png``) into ``--out``
-(default: ``docs/figures``).  ``--quick`` runs the smallest resolution of each problem once (what CI runs).
+(default: ``docs/figures``).  ``--quick`` runs the smallest resolution of each problem once and the flume at 0.5 and
+0.25 m (what CI runs).
 """
 
 from __future__ import annotations
@@ -164,6 +167,34 @@ def run_twin(problem: Problem, n: int, repeat: int):
     return rel_l1(q[0], exact, _window(problem, scene.terrain)), float(np.median(times)), steps
 
 
+FLUME_DX = (0.5, 0.25, 0.125, 0.0625)        # m; the paper's cell is 0.25, the finest is the reference
+FLUME_GAUGE = 67.0                           # m along the bed: the USGS flume's lowest gauge
+
+
+def flume_self_convergence(dxs=FLUME_DX, order: int = 1, repeat: int = 1) -> list:
+    """The USGS flume (unconfined runout, the paper's nominal closure) at each cell size: ``(dx, runout, maximum
+    deposit thickness, arrival at the 67 m gauge, median wall s, steps)``.  There is no exact solution; each level
+    is judged against the finest."""
+    from solver.deposit import deposit_summary
+    from solver.hydrograph import run_summary
+
+    from .experiments import EXPERIMENTS
+    exp = EXPERIMENTS["usgs_flume_unconfined"]
+    rows = []
+    for dx in dxs:
+        scene = exp.scene(dx)
+        times, r = [], None
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            r = simulate(scene, exp.material, exp.t_end, order=order, pore_pressure=exp.closure(),
+                         gauges=[(FLUME_GAUGE, 0.0)], deposit_threshold=exp.threshold)
+            times.append(time.perf_counter() - t0)
+        s = deposit_summary(r, scene.terrain, exp.threshold, origin_x=exp.release_x)
+        arrival = run_summary(r.gauge_times, r.gauge_depth[:, 0], r.gauge_lambda[:, 0]).arrival
+        rows.append((dx, s["runout"], s["max_thickness"], arrival, float(np.median(times)), r.steps))
+    return rows
+
+
 def observed(errors) -> list:
     e = np.asarray(errors, float)
     return [math.nan] + list(np.log2(e[:-1] / e[1:]))
@@ -177,6 +208,7 @@ def main(argv=None) -> None:
     ap.add_argument("--problems", nargs="*", default=list(PROBLEMS), choices=list(PROBLEMS))
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--threads", type=int, default=1, help="numba threads (default 1: one thread each)")
+    ap.add_argument("--no-flume", action="store_true", help="leave out the USGS flume's self-convergence")
     args = ap.parse_args(argv)
     import numba
     numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
@@ -213,6 +245,20 @@ def main(argv=None) -> None:
         print("\n".join(lines[-(3 + sum(len(r) for r in rows.values())):]))
         if not args.quick:
             _figure(args.out / f"work_precision_{name}.png", prob, rows)
+    if not args.no_flume:
+        dxs = FLUME_DX[:2] if args.quick else FLUME_DX
+        rows = flume_self_convergence(dxs)          # one run each: the finest takes minutes
+        results["usgs_flume"] = rows
+        fine = rows[-1]
+        lines.append(f"usgs_flume: USGS flume, unconfined runout, first order, against the finest grid "
+                     f"(dx = {fine[0]:g} m); one run each")
+        lines.append(f"  {'dx m':>8}{'runout m':>10}{'diff':>8}{'max thick m':>13}{'diff':>8}"
+                     f"{'arrival 67 m, s':>17}{'diff':>8}{'wall s':>9}{'steps':>7}")
+        for dx, ro, mt, ar, wall, steps in rows:
+            lines.append(f"  {dx:>8g}{ro:>10.3f}{ro - fine[1]:>8.3f}{mt:>13.4f}{mt - fine[2]:>8.4f}{ar:>17.3f}"
+                         f"{ar - fine[3]:>8.3f}{wall:>9.3g}{steps:>7}")
+        lines.append("")
+        print("\n".join(lines[-(3 + len(rows)):]))
     (args.out / "work_precision.txt").write_text("\n".join(lines) + "\n")
     print(f"wrote {args.out / 'work_precision.txt'}")
     return results

@@ -82,7 +82,9 @@ def test_the_work_precision_study_runs_its_smallest_sizes(tmp_path):
     more accurate, and the NumPy twin takes the same scheme to the same error."""
     from studies import work_precision
     res = work_precision.main(["--quick", "--out", str(tmp_path)])
-    assert set(res) == set(work_precision.PROBLEMS)
+    assert set(res) == set(work_precision.PROBLEMS) | {"usgs_flume"}
+    for dx, runout, thickness, arrival, wall, steps in res["usgs_flume"]:     # the deposit lies on the runout pad
+        assert 82.5 < runout < 150.0 and 0.0 < thickness < 1.0 and 0.0 < arrival < 20.0
     for name in ("ritter", "mangeney", "cap"):
         (_, e1, _, _), = res[name]["order 1"]
         (_, e2, _, _), = res[name]["order 2"]
