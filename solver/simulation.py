@@ -11,6 +11,7 @@ steps only over the active box (:mod:`solver.box`).
 from __future__ import annotations
 
 import math
+import numbers
 import time as _time
 from dataclasses import dataclass, field
 
@@ -114,7 +115,16 @@ class Drain:
         return float(np.dot(h, self.area))
 
 
+def _number(name, value) -> float:
+    """``value`` as a float, or ValueError naming the argument: a string ("1"), None or a bool is not a number here
+    (float() would read "1" as 1 and True as 1.0)."""
+    if isinstance(value, (bool, str, bytes)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    return float(value)
+
+
 def _check(name, value, lo, hi, lo_open=True, hi_open=False):
+    value = _number(name, value)
     ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and (value < hi if hi_open else
                                                                                 value <= hi)
     if not ok:
@@ -127,6 +137,10 @@ def check_gauges(gauges, terrain) -> list:
     out = []
     xlo, xhi = terrain.x[0] - 0.5 * terrain.dx, terrain.x[-1] + 0.5 * terrain.dx
     ylo, yhi = terrain.y[0] - 0.5 * terrain.dy, terrain.y[-1] + 0.5 * terrain.dy
+    try:
+        gauges = list(gauges)
+    except TypeError:
+        raise ValueError(f"gauges must be a list of points (x, y) in metres, got {gauges!r}") from None
     for k, p in enumerate(gauges):
         try:
             x, y = (float(v) for v in p)
@@ -187,17 +201,31 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         (:mod:`solver.health`); a failed check raises :class:`~solver.health.InstabilityError` naming the check,
         the step, the time and the cell.
     """
-    t_end = float(t_end)
+    if not isinstance(scene, Scene):
+        raise ValueError(f"scene must be a solver.Scene, got {type(scene).__name__}")
+    if not isinstance(material, Material):
+        raise ValueError(f"material must be a solver.Material, got {type(material).__name__}")
+    if pore_pressure is not None and not isinstance(pore_pressure, (PorePressure, Dilatancy)):
+        raise ValueError(f"pore_pressure must be a solver.PorePressure, a solver.Dilatancy or None, got "
+                         f"{type(pore_pressure).__name__}")
+    t_end = _number("t_end", t_end)
     _check("t_end", t_end, 0.0, math.inf, hi_open=True)
-    _check("cfl", float(cfl), 0.0, 1.0)
+    _check("cfl", cfl, 0.0, 1.0)
+    if isinstance(max_steps, bool) or not isinstance(max_steps, numbers.Integral) or max_steps < 1:
+        raise ValueError(f"max_steps must be an integer >= 1, got {max_steps!r}")
+    if arrival_depth is not None:
+        _check("arrival_depth", arrival_depth, 0.0, math.inf, hi_open=True)
     if order not in (1, 2):
         raise ValueError(f"order must be 1 or 2, got {order!r}")
-    _check("rest_ke_fraction", float(rest_ke_fraction), 0.0, 1.0, hi_open=True)
-    _check("rest_duration", float(rest_duration), 0.0, math.inf, lo_open=False, hi_open=True)
+    _check("rest_ke_fraction", rest_ke_fraction, 0.0, 1.0, hi_open=True)
+    _check("rest_duration", rest_duration, 0.0, math.inf, lo_open=False, hi_open=True)
     if max_wall_time is not None:
-        _check("max_wall_time", float(max_wall_time), 0.0, math.inf, hi_open=True)
-    _check("deposit_ke_fraction", float(deposit_ke_fraction), 0.0, 1.0, hi_open=True)
-    save_times = np.sort(np.asarray(save_times, dtype=float).ravel())
+        _check("max_wall_time", max_wall_time, 0.0, math.inf, hi_open=True)
+    _check("deposit_ke_fraction", deposit_ke_fraction, 0.0, 1.0, hi_open=True)
+    try:
+        save_times = np.sort(np.asarray(save_times, dtype=float).ravel())
+    except (TypeError, ValueError):
+        raise ValueError(f"save_times must be times in seconds, got {save_times!r}") from None
     if save_times.size and (not np.all(np.isfinite(save_times)) or save_times[0] < 0.0):
         raise ValueError("save_times must be finite times >= 0 s")
     save_times = save_times[save_times <= t_end]
@@ -208,12 +236,12 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     hmax = float(scene.depth.max())
     if deposit_threshold is None:
         deposit_threshold = 1e-2 * hmax
-    _check("deposit_threshold", float(deposit_threshold), 0.0, math.inf, hi_open=True)
+    _check("deposit_threshold", deposit_threshold, 0.0, math.inf, hi_open=True)
     if deposit_window is None:
         gz = float(terrain.aux[GZ].max())
         deposit_window = 50.0 * min(terrain.dx, terrain.dy if ny > 1 else terrain.dx) / math.sqrt(
             max(gz * hmax, 1e-300))
-    _check("deposit_window", float(deposit_window), 0.0, math.inf, hi_open=True)
+    _check("deposit_window", deposit_window, 0.0, math.inf, hi_open=True)
     pore = pore_pressure_process(pore_pressure, material, (ny, nx))
     dilatant = isinstance(pore_pressure, Dilatancy)
     if dilatant:

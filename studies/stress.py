@@ -12,8 +12,9 @@ long) falls along +x at ``slope`` degrees.  On it, with ``relief`` the RMS heigh
 * a flat plateau: a rectangle levelled to its mean height (flat whatever the slope);
 * NODATA holes: two 2 x 2 patches of missing data (outflow cells).
 
-The release is a paraboloid cap of ``release_depth`` (m, normal to the bed) centred a quarter of the way down and
-half a quarter of the width across.  Every edge is open.  ``terrain_seed`` (its whole part) draws the relief.
+The release is a paraboloid cap of ``release_depth`` (m, normal to the bed) centred a quarter of the way down the
+scene and across its middle, with semi-axes of an eighth of the length and a quarter of the width.  Every edge is
+open.  ``terrain_seed`` (its whole part) draws the relief.
 """
 
 from __future__ import annotations

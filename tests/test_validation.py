@@ -82,8 +82,25 @@ def _pile(t):
      ["gauges[1] = (nan, 0)"]),
     (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, gauges=[(1.0,)]),
      ["gauges[0] must be a point (x, y)"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), "1"), ["t_end must be a number", "'1'"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), None), ["t_end must be a number", "None"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), None, 1.0), ["material must be a solver.Material"]),
+    (lambda: simulate(None, Material(), 1.0), ["scene must be a solver.Scene", "NoneType"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, pore_pressure=3),
+     ["pore_pressure must be a solver.PorePressure", "int"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, gauges=5),
+     ["gauges must be a list of points"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, max_steps=0),
+     ["max_steps must be an integer >= 1", "0"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, arrival_depth=-1.0),
+     ["arrival_depth must lie in (0, inf)", "-1"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, save_times="a"),
+     ["save_times must be times in seconds", "'a'"]),
+    (lambda: simulate(Scene(_plane(), _pile(_plane())), Material(), 1.0, cfl="0.5"), ["cfl must be a number"]),
 ], ids=["g<0", "g=0", "x0 NaN", "y0 inf", "1e200 ramp", "1e-250 film", "1e12 m release", "1e300 m/s",
-        "gauge off the grid", "gauge NaN", "gauge not a point"])
+        "gauge off the grid", "gauge NaN", "gauge not a point", "t_end string", "t_end None", "material None",
+        "scene None", "pore_pressure int", "gauges int", "max_steps 0", "arrival_depth < 0", "save_times string",
+        "cfl string"])
 def test_bad_calls_that_used_to_pass_are_refused_by_name(make, words):
     with pytest.raises(ValueError) as e:
         make()
