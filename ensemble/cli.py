@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
 
@@ -344,6 +345,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("runout: interrupted; finished members are stored, run the same command to resume", file=sys.stderr)
         return 130
+    except BrokenPipeError:         # `runout open STORE | head`: the reader left; what it wanted it has
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@
 import json
 import shutil
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -168,3 +169,20 @@ def test_the_store_records_the_parameters_every_member_shares(sand_store):
     const = json.loads(store.root_attrs(sand_store)["constant_parameters"])
     assert "phi_bed" not in const and "phi_int" not in const
     assert const["dx"] == 0.01 and const["cfl"] == 0.8 and const["lambda0"] == 0.0
+
+
+def test_open_into_a_closed_pipe_ends_quietly(sand_store):
+    """``runout open STORE | head`` printed a BrokenPipeError traceback once head had what it wanted.  Here the pipe's
+    reading end is closed before the command starts, so its first write fails every time."""
+    import os
+    import subprocess
+    root = Path(__file__).resolve().parents[2]
+    r, w = os.pipe()
+    os.close(r)
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    try:
+        p = subprocess.run([sys.executable, "-m", "ensemble.cli", "open", str(sand_store)], stdout=w,
+                           stderr=subprocess.PIPE, text=True, env=env, timeout=120)
+    finally:
+        os.close(w)
+    assert p.returncode == 0 and "Traceback" not in p.stderr and "BrokenPipe" not in p.stderr, p.stderr
