@@ -1,10 +1,9 @@
 """Contract tests over the registry of experiments: valid scenes with the measured volumes and materials, and an
-analysis that runs on stored results."""
+analysis that runs on stored results; the work-precision study and its radial reference."""
 
 import pickle
 
 import numpy as np
-
 import pytest
 
 from studies.experiments import EXPERIMENTS
