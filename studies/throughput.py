@@ -13,7 +13,7 @@ constant, with the paper's closure (snout flags and relaxation, no ramp) and wit
 kernels timed alone, in ns per cell update.  A third table sets the first-order rate beside an in-run yardstick,
 a bare first-order shallow-water HLL kernel written plainly in numba (:func:`bare_hll_step`), and beside the memory
 roof: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move (:func:`bytes_per_update`).
-The rates are whole
+A line then gives what a 16x larger dry margin costs (the active box skips dry cells).  The rates are whole
 runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone for the CFL
 bound and the copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 % between
 runs.
@@ -195,6 +195,24 @@ def bytes_per_update(n: int, order: int) -> int:
     return int(per)
 
 
+def margin_cost(repeat: int):
+    """A sand release on a 100 x 50 grid and the same release with a 16x larger dry margin (400 x 200): median wall
+    s of each, and the big grid's effective rate (whole-grid cell updates per second)."""
+    mat = Material(phi_bed=25.0, phi_int=35.0)
+    walls = []
+    for nx, ny in ((100, 50), (400, 200)):
+        t = Terrain.plane(30.0, nx=nx, ny=ny, dx=0.01)
+        h = np.zeros(t.shape)
+        h[20:30, 5:20] = 0.02
+        times, r = [], None
+        for _ in range(repeat):
+            r = simulate(Scene(t, h), mat, 1.0, stop_at_rest=False)
+            times.append(r.wall_time)
+        walls.append((float(np.median(times)), nx * ny * r.steps))
+    (ws, _), (wb, whole) = walls
+    return ws, wb, whole / wb
+
+
 def numpy_rate(n, steps, repeat) -> float:
     scene, mat = wet_scene(n)
     p = make_setup(scene, mat, 1)
@@ -249,6 +267,12 @@ def main(argv=None):
         b1, b2 = bytes_per_update(n, 1), bytes_per_update(n, 2)
         print(f"{n:>5}² {rb / 1e6:9.1f} {r11 / 1e6:8.1f} {r11 / rb:8.2f} {b1:9d} {bw / b1 / 1e6:8.0f} {b2:9d} "
               f"{bw / b2 / 1e6:8.0f}")
+    numba.set_num_threads(allt)
+    numba.set_num_threads(1)
+    ws, wb, eff = margin_cost(a.repeat)
+    print(f"\ndry margin, one thread, first order: a release on 100 x 50 cells {ws * 1e3:.1f} ms, the same with a 16x "
+          f"larger dry margin (400 x 200) {wb * 1e3:.1f} ms ({wb / ws:.2f}x); effective rate of the big grid "
+          f"{eff / 1e6:.0f} M whole-grid cell updates/s")
     numba.set_num_threads(allt)
     print("\npore-pressure models, one thread, first order: million cell updates per second of the whole run, and "
           "the model's own kernels alone (ns per cell update)")
