@@ -146,7 +146,7 @@ def _run(args) -> int:
                     retry_failed=args.retry_failed, batch=args.batch, fresh=args.fresh,
                     accept_cost=args.accept_cost)
     counts = ", ".join(f"{n} {k}" for k, n in rep.counts.items() if n or k in ("done", "failed"))
-    print(f"{study.name}: computed {len(rep.computed)} members ({counts or '0 done, 0 failed'}), "
+    print(f"{study.name}: computed {len(rep.computed)} members ({counts}), "
           f"skipped {rep.skipped} already stored; {rep.wall:.1f} s wall on {rep.workers} workers "
           f"(+{rep.setup:.1f} s to prepare them), "
           f"{rep.members_per_minute:.1f} members/min, {100 * rep.overhead_fraction:.1f} % of worker time "

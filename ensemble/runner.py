@@ -16,7 +16,7 @@ import sys
 import threading
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -39,15 +39,22 @@ COLD_AFTER = 2.0        # s: a warm-up still running after this long is compilin
 @dataclass
 class RunReport:
     computed: list
-    done: int
-    failed: int
+    counts: dict            # status name (done, failed, invalid, unstable) -> members computed in this run
     skipped: int
     wall: float
     solver_time: float
     task_time: float
     workers: int
     setup: float = 0.0      # s: cluster start-up excluded, workers loading the numba cache and the study
-    counts: dict = field(default_factory=dict)     # status name -> members computed in this run
+
+    @property
+    def done(self) -> int:
+        return self.counts.get("done", 0)
+
+    @property
+    def failed(self) -> int:
+        """Members computed in this run that are not done (failed, invalid or unstable)."""
+        return sum(n for k, n in self.counts.items() if k != "done")
 
     @property
     def overhead_fraction(self) -> float:
@@ -323,7 +330,7 @@ def _run_locked(study, out, workers, remote, retry_failed, batch, progress, tabl
     writer = store.Writer(out)
     t_setup = time.perf_counter()
     run_id = f"{time.time():.6f}-{os.getpid()}"
-    computed, n_done, n_failed, solver_time, task_time = [], 0, 0, 0.0, 0.0
+    computed, solver_time, task_time = [], 0.0, 0.0
     counts = dict.fromkeys(STATUS_NAMES[1:], 0)
     t0, nw = None, 0
     try:
@@ -384,13 +391,12 @@ def _run_locked(study, out, workers, remote, retry_failed, batch, progress, tabl
                 code = int(ds1["status"].values[0])
                 counts[STATUS_NAMES[code]] += 1
                 if code == STATUS_DONE:
-                    n_done += 1
                     solver_time += float(ds1["wall_time"].values[0])
                 else:
-                    n_failed += 1
                     store.record_failure(out, i, ds1.attrs.get("reason", ""))
                 if bar is not None:
-                    bar.set_postfix(done=n_done, failed=n_failed, running=ac.count(), refresh=False)
+                    bar.set_postfix(done=counts["done"], failed=len(computed) - counts["done"],
+                                    running=ac.count(), refresh=False)
                     bar.update(1)
         if bar is not None:
             bar.close()
@@ -404,4 +410,4 @@ def _run_locked(study, out, workers, remote, retry_failed, batch, progress, tabl
         client.close()
         if cluster is not None:
             cluster.close()
-    return RunReport(computed, n_done, n_failed, skipped, wall, solver_time, task_time, nw, setup, counts)
+    return RunReport(computed, counts, skipped, wall, solver_time, task_time, nw, setup)

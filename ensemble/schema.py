@@ -151,6 +151,7 @@ SCENE_PARAMETERS = (
     Parameter("terrain_seed", "scene", "1", 0.0, 2.0 ** 31 - 1, "seed of the scene's random terrain, whole part "
               "(scenes that take it)"),
 )
+SCENE_BUILT_WITH = frozenset(p.name for p in SCENE_PARAMETERS)
 
 PARAMETERS: dict[str, Parameter] = {
     p.name: p for p in (

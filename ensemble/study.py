@@ -33,7 +33,7 @@ from pydantic import Field, ValidationError, field_validator, model_validator
 from solver import Dilatancy, Material, PorePressure
 
 from . import scenes
-from .schema import (PARAMETERS, SCENE_FILES, Choice, Design, Numerics, Outputs, ParamSpec, SceneSpec, Score,
+from .schema import (PARAMETERS, SCENE_BUILT_WITH, SCENE_FILES, Choice, Design, Numerics, Outputs, ParamSpec, SceneSpec, Score,
                      _Strict, fixed_value, spec_bounds)
 
 # the [material] and [pore_pressure] keys a study file may set: the solver's own fields (``initial``, an array,
@@ -102,7 +102,7 @@ class Study(_Strict):
                                  f"parameter; {bad} are distributions")
         if self.design.kind == "saltelli" and not varied:
             raise ValueError("design.kind = 'saltelli' needs at least one varied parameter")
-        taken = [k for k in self.parameters if PARAMETERS[k].group == "scene" and k != "volume_scale"]
+        taken = [k for k in self.parameters if k in SCENE_BUILT_WITH]
         if taken:
             src = self.scene_source()
             allowed = tuple(getattr(src, "scene_parameters", ())) if src is not None else ()
@@ -182,7 +182,7 @@ class Study(_Strict):
 
     def member_scene_values(self, values: dict[str, float]) -> dict[str, float]:
         """The values a built-in scene is built with (its ``scene_parameters``; volume_scale is applied after)."""
-        return {k: float(v) for k, v in values.items() if PARAMETERS[k].group == "scene" and k != "volume_scale"}
+        return {k: float(v) for k, v in values.items() if k in SCENE_BUILT_WITH}
 
     def member_numerics(self, values: dict[str, float]) -> dict:
         """``{dx, order, cfl, t_end}`` of one member: [numerics] with the member's values on top."""

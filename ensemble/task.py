@@ -105,8 +105,6 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         peak_threshold = study.outputs.peak_threshold or threshold
         along = path_summary(r, scene, threshold, peak_threshold, member_path(study, scene), study.scene.corridor)
         skill = member_scores(study, scene, r.max_depth > peak_threshold)
-        if not np.all(np.isfinite(r.depth)):
-            raise FloatingPointError("non-finite depth in the result")
     except InstabilityError as exc:
         return failed_member(index, member_hash, f"{type(exc).__name__}: {exc}", time.perf_counter() - t0,
                              STATUS_UNSTABLE)

@@ -81,11 +81,10 @@ def speed_bound(terrain, depth: np.ndarray, k_pass: float, speed0: float = 0.0) 
     return speed0 + 2.0 * math.sqrt(max(1.0, k_pass) * g * h0) + math.sqrt(2.0 * g * dz)
 
 
-def step_floor(terrain, bound: float, cfl: float, h_max: float, k_pass: float) -> float:
-    """The shortest step a healthy run takes: :data:`STEP_FLOOR` of the CFL step with the speed bound plus the
-    release's wave speed summed over the two directions (s)."""
-    d = min(terrain.dx, terrain.dy) if terrain.shape[0] > 1 else terrain.dx
-    s = bound + math.sqrt(max(1.0, k_pass) * float(terrain.g) * h_max)
+def step_floor(d: float, g: float, bound: float, cfl: float, h_max: float, k_pass: float) -> float:
+    """The shortest step a healthy run takes on cells of size ``d`` (the smaller): :data:`STEP_FLOOR` of the CFL
+    step with the speed bound plus the release's wave speed summed over the two directions (s)."""
+    s = bound + math.sqrt(max(1.0, k_pass) * g * h_max)
     return STEP_FLOOR * cfl * d / (2.0 * max(s, 1e-300))
 
 
@@ -112,11 +111,14 @@ def scan(q, h_dry, j0, j1, i0, i1):
 class Health:
     """The checks of one run (module docstring); :meth:`after_step` raises :class:`InstabilityError`."""
 
-    def __init__(self, terrain, depth, k_pass: float, cfl: float, h_dry: float, h_tol: float, speed0: float = 0.0):
+    def __init__(self, terrain, bound: float, d: float, h_max: float, k_pass: float, cfl: float, h_dry: float,
+                 h_tol: float):
+        """``bound``: :func:`speed_bound` of the scene; ``d``: the smaller cell size; ``h_max``: the deepest
+        release."""
         self.terrain = terrain
         self.h_dry, self.h_tol = h_dry, h_tol
-        self.bound = speed_bound(terrain, depth, k_pass, speed0)
-        self.floor = step_floor(terrain, self.bound, cfl, float(depth.max()), k_pass)
+        self.bound = bound
+        self.floor = step_floor(d, float(terrain.g), bound, cfl, h_max, k_pass)
 
     def _fail(self, check, step, t, j, i, value, limit, detail):
         t_ = self.terrain

@@ -272,9 +272,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     speed0 = 0.0
     if scene.velocity is not None:
         speed0 = float(np.max(np.hypot(*np.broadcast_arrays(*scene.velocity))))
-    health = None
-    if check:
-        health = Health(terrain, scene.depth, setup.k_pass, float(cfl), setup.h_dry, setup.h_tol, speed0)
+    bound = speed_bound(terrain, scene.depth, setup.k_pass, speed0)
+    health = Health(terrain, bound, d, hmax, setup.k_pass, float(cfl), setup.h_dry, setup.h_tol) if check else None
 
     def footprint():
         """Index limits of the cells thicker than the deposit threshold (None: none are)."""
@@ -368,7 +367,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         gauge_lambda=np.asarray(gauge_rec.lams) if gauge_rec.cells else None,
         lam=pore.lambda_of(state).copy(), lam_at_rest=pore.lam_at_rest, deposition_time=deposition.time,
         rest_time=last_moving if not moving_now else math.nan,
-        speed_bound=speed_bound(terrain, scene.depth, setup.k_pass, speed0),
+        speed_bound=bound,
         moving_fraction=history_moving[-1] if history_moving else 0.0,
         history_time=np.asarray(history_t), history_moving=np.asarray(history_moving),
         history_ke=np.asarray(history_ke), history_snout=np.asarray(history_snout),

@@ -17,7 +17,8 @@ def _plane_health(slope=30.0, depth=1.0, n=20, dx=1.0):
     t = Terrain.from_dem(np.broadcast_to(-math.tan(math.radians(slope)) * np.arange(n) * dx, (8, n)).copy(), dx=dx)
     h0 = np.zeros(t.shape)
     h0[3:5, 3:5] = depth
-    health = Health(t, h0, k_pass=1.0, cfl=0.8, h_dry=1e-6 * depth, h_tol=1e-12 * depth)
+    health = Health(t, speed_bound(t, h0, 1.0), dx, depth, k_pass=1.0, cfl=0.8, h_dry=1e-6 * depth,
+                    h_tol=1e-12 * depth)
     q = np.zeros((3,) + t.shape)
     q[H] = h0
     return t, health, q
