@@ -19,7 +19,8 @@ order and resolution: the relative L1 error of the depth, the median wall time o
 :func:`solver.simulate` (compile time excluded: every kernel runs once first), the steps, and the observed order
 between successive resolutions.  The plain NumPy twin (:mod:`solver.reference`, first order) runs the small
 resolutions as the baseline of the same scheme.  PyClaw, where installed (``pip install .[bench]`` builds it from
-source and needs gfortran), is not driven by this study yet: the study says so.
+source and needs gfortran), runs on the λ = 1 problems (``PYCLAW_PROBLEMS``) interleaved with the project at
+every resolution (:mod:`studies.pyclaw_runs`); where it is not installed the study says so and runs the rest.
 
 Writes ``work_precision.txt`` and a figure per problem (``work_precision_NAME.png``) into ``--out``
 (default: ``docs/figures``).  ``--quick`` runs the smallest resolution of each problem once and the flume at 0.5 and
@@ -41,6 +42,7 @@ from solver import Material, Scene, Terrain, simulate
 from solver import reference
 from solver.plan import initial_state, make_setup
 
+from . import pyclaw_runs
 from .exact_solutions import cell_average, mangeney, parabolic_cap, radial_dam_break, ritter
 
 SHALLOW_WATER = Material(phi_bed=0.0, phi_int=30.0, lambda0=1.0)
@@ -142,6 +144,25 @@ def run_solver(problem: Problem, n: int, order: int, repeat: int):
     return rel_l1(r.depth, exact, _window(problem, scene.terrain)), float(np.median(times)), r.steps
 
 
+# the problems at lambda = 1 (plain shallow water), which PyClaw's shallow-water solvers solve too
+PYCLAW_PROBLEMS = ("ritter", "radial_wet", "radial_nearly_dry", "radial_dry")
+
+
+def run_pyclaw(problem: Problem, n: int, variant: dict, repeat: int):
+    """(error, median wall s, steps) of one PyClaw variant (:mod:`studies.pyclaw_runs`) on the project's grid;
+    error ``nan`` where PyClaw's run failed."""
+    scene, _, t_end = problem.build(n)
+    t = scene.terrain
+    x_edges = (t.x[0] - t.dx / 2, t.x[-1] + t.dx / 2)
+    y_edges = None if t.shape[0] == 1 else (t.y[0] - t.dy / 2, t.y[-1] + t.dy / 2)
+    h0 = np.asarray(scene.depth, float)
+    h, wall, steps = pyclaw_runs.run(x_edges, y_edges, h0[0] if y_edges is None else h0, t_end, variant, repeat,
+                                     float(h0.max()))
+    h = h.reshape(t.shape)
+    err = rel_l1(h, problem.truth(t), _window(problem, t)) if np.all(np.isfinite(h)) else math.nan
+    return err, wall, steps
+
+
 def run_twin(problem: Problem, n: int, repeat: int):
     """(error, median wall s, steps) of the NumPy twin's first-order step in a plain time loop."""
     scene, mat, t_end = problem.build(n)
@@ -209,15 +230,18 @@ def main(argv=None) -> None:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--threads", type=int, default=1, help="numba threads (default 1: one thread each)")
     ap.add_argument("--no-flume", action="store_true", help="leave out the USGS flume's self-convergence")
+    ap.add_argument("--no-pyclaw", action="store_true", help="leave out PyClaw even where it is installed")
     args = ap.parse_args(argv)
     import numba
     numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
     repeat = 1 if args.quick else args.repeat
     args.out.mkdir(parents=True, exist_ok=True)
-    try:
-        import clawpack.pyclaw  # noqa: F401
-        pyclaw = "PyClaw is installed, but this study does not drive it yet: its curves are left out"
-    except ImportError:
+    with_pyclaw = pyclaw_runs.available() and not args.no_pyclaw
+    if with_pyclaw:
+        pyclaw = f"PyClaw runs beside the project on {', '.join(PYCLAW_PROBLEMS)}"
+    elif args.no_pyclaw:
+        pyclaw = "PyClaw left out (--no-pyclaw)"
+    else:
         pyclaw = "PyClaw is not installed (pip install .[bench], which needs gfortran): its curves are left out"
     lines = [f"work-precision study: {numba.get_num_threads()} numba thread(s), median of {repeat} run(s), "
              f"compile time excluded; {pyclaw}", ""]
@@ -229,12 +253,18 @@ def main(argv=None) -> None:
         for order in (1, 2):                                  # compile (or load) every kernel before timing
             sc, mat, _ = prob.build(sizes[0])
             simulate(sc, mat, 1e-3, order=order, stop_at_rest=False, track_maxima=False)
-        rows = {}
-        for label, fn, ns in (("order 1", lambda n: run_solver(prob, n, 1, repeat), sizes),
-                              ("order 2", lambda n: run_solver(prob, n, 2, repeat), sizes),
-                              ("NumPy twin, order 1", lambda n: run_twin(prob, n, repeat),
-                               [n for n in sizes if n in prob.twin_sizes])):
-            rows[label] = [(n, *fn(n)) for n in ns]
+        runs = [("order 1", lambda n: run_solver(prob, n, 1, repeat), sizes),
+                ("order 2", lambda n: run_solver(prob, n, 2, repeat), sizes),
+                ("NumPy twin, order 1", lambda n: run_twin(prob, n, repeat),
+                 [n for n in sizes if n in prob.twin_sizes])]
+        if with_pyclaw and name in PYCLAW_PROBLEMS:
+            runs += [(label, (lambda v: lambda n: run_pyclaw(prob, n, v, repeat))(v), sizes)
+                     for label, v in pyclaw_runs.VARIANTS.items()]
+        rows = {label: [] for label, _, _ in runs}
+        for n in sizes:                         # interleaved: every solver at one resolution, then the next
+            for label, fn, ns in runs:
+                if n in ns:
+                    rows[label].append((n, *fn(n)))
         results[name] = rows
         lines.append(f"{name}: {prob.description}")
         lines.append(f"  {'solver':<22}{'N':>6}{'L1 error':>12}{'order':>7}{'wall s':>10}{'steps':>8}")
