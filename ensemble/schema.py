@@ -14,7 +14,7 @@ from dataclasses import MISSING, dataclass
 from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationInfo, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, ValidationInfo, field_validator, model_validator
 from scipy import stats
 
 from solver.dilatancy import Dilatancy
@@ -108,6 +108,8 @@ class Numerics(_Strict):
     dx: float | None = _numeric(None, "m", 1e-5, 1e4, "cell size (default: the scene's own)")
     order: Literal[1, 2] = _numeric(1, "1", 1, 2, "order of the scheme", values=(1, 2))
     cfl: float = _numeric(0.8, "1", 0.0, 1.0, "Courant number", lo_open=True)
+    split: StrictBool = Field(default=False, description="second order only: dimensionally split MUSCL-Hancock "
+                                                          "steps, half the steps of the unsplit one on 2-D flows")
     t_end: float = Field(default=60.0, gt=0, allow_inf_nan=False,
                          description="end time (s); a run ends earlier when the mass is at rest")
     rest_ke_fraction: float = Field(default=1e-6, gt=0, lt=1, allow_inf_nan=False,
@@ -126,6 +128,12 @@ class Numerics(_Strict):
         if v is not None and not p.contains(v):
             raise ValueError(f"{info.field_name} must lie in {p.interval}, got {v!r}")
         return v
+
+    @model_validator(mode="after")
+    def _split_needs_order_2(self):
+        if self.split and self.order != 2:
+            raise ValueError("split = true needs order = 2 (the first-order scheme is unsplit)")
+        return self
 
 
 def _numerics_parameters() -> list[Parameter]:

@@ -58,6 +58,17 @@ def minmod(a, b):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
+def mc(a, b):
+    """The monotonised central slope: the smallest of 2a, 2b and (a + b)/2 if a and b have the same sign, else 0
+    (van Leer 1977)."""
+    if a * b <= 0.0:
+        return 0.0
+    c = 0.5 * (a + b)
+    m = min(2.0 * abs(a), 2.0 * abs(b), abs(c))
+    return m if c > 0.0 else -m
+
+
+@njit(inline="always", cache=True, error_model="numpy")
 def held_flux(kind, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     """Flux of a held face (``kind`` one of the ``HELD_*``): no mass crosses, and both sides feel the same normal
     stress, so that resting material leans on its neighbours (a pile on a slope steeper than phi_bed is held by
@@ -82,7 +93,7 @@ def held_flux(kind, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
 @njit(inline="always", cache=True, error_model="numpy")
 def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
               inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
-              dist, open_lo, open_hi, second, reuse_held, was_held, h_dry):
+              dist, open_lo, open_hi, second, reuse_held, was_held, h_dry, nu=0.0):
     """Flux through one face in the face's normal (n) / tangential (t) frame.
 
     Each side is a fluid cell (``inL``, ``inR``) or a wall / the domain edge.  Between two fluid cells: the static
@@ -91,6 +102,15 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
     outer neighbours, equal to the cells themselves next to a wall or edge).  Next to a wall: the mirror state;
     at an open edge where the flow leaves: a copy of the cell (outflow only, nothing ever comes in).
     ``fric`` holds ``(1 - lambda) tan(phi_bed) g_z`` and ``gn`` the gravity along the face normal.
+    ``nu > 0`` (second order only): MUSCL-Hancock face states, each cell's reconstruction, limited by the
+    monotonised central limiter (:func:`mc`, sharper than minmod and still no face depth below the smaller
+    neighbour), advanced half a step by the primitive form of the 1-D equations along the normal
+    (``nu = dt / (2 dx)``),
+
+        h* = h - nu (u_n dh + h du_n),   u_n* = u_n - nu (u_n du_n + kappa g_z dh),   u_t* = u_t - nu u_n du_t,
+
+    with the face states ``h* +- dh/2`` and so on; a cell whose advanced depth would be negative at either of its
+    faces keeps its plain MUSCL states (a dry front).  Sources are left to the source step.
     Returns ``(F_h, F_n, F_t, F_lambda, closed, s_max, held)``: ``closed`` is 1 where the face carries no mass
     (a wall or a held face; see :func:`solver.sources.no_penetration`) and ``held``
     one of ``NOT_HELD``, ``HELD_*``.
@@ -115,10 +135,31 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
             dh = hR - hL
             du = unR - unL
             dv = utR - utL
-            fh, fn, ft, fl, s = hllc(hL + 0.5 * minmod(hL - hLL, dh), unL + 0.5 * minmod(unL - uLL, du),
-                                     utL + 0.5 * minmod(utL - vLL, dv), lamL, kgL,
-                                     hR - 0.5 * minmod(dh, hRR - hR), unR - 0.5 * minmod(du, uRR - unR),
-                                     utR - 0.5 * minmod(dv, vRR - utR), lamR, kgR, h_dry)
+            if nu > 0.0:
+                shL = mc(hL - hLL, dh)
+                suL = mc(unL - uLL, du)
+                svL = mc(utL - vLL, dv)
+                shR = mc(dh, hRR - hR)
+                suR = mc(du, uRR - unR)
+                svR = mc(dv, vRR - utR)
+            else:
+                shL = minmod(hL - hLL, dh)
+                suL = minmod(unL - uLL, du)
+                svL = minmod(utL - vLL, dv)
+                shR = minmod(dh, hRR - hR)
+                suR = minmod(du, uRR - unR)
+                svR = minmod(dv, vRR - utR)
+            hLs, uLs, vLs = hL, unL, utL
+            hRs, uRs, vRs = hR, unR, utR
+            if nu > 0.0:
+                ph = hL - nu * (unL * shL + hL * suL)
+                if ph >= 0.5 * abs(shL):
+                    hLs, uLs, vLs = ph, unL - nu * (unL * suL + kgL * shL), utL - nu * unL * svL
+                ph = hR - nu * (unR * shR + hR * suR)
+                if ph >= 0.5 * abs(shR):
+                    hRs, uRs, vRs = ph, unR - nu * (unR * suR + kgR * shR), utR - nu * unR * svR
+            fh, fn, ft, fl, s = hllc(hLs + 0.5 * shL, uLs + 0.5 * suL, vLs + 0.5 * svL, lamL, kgL,
+                                     hRs - 0.5 * shR, uRs - 0.5 * suR, vRs - 0.5 * svR, lamR, kgR, h_dry)
         else:
             fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
         if not reuse_held and restL != restR:

@@ -17,6 +17,11 @@ One stage of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3) is
 Heun's step is ``q* = q + dt L(q)`` (no sources), ``q_new = q/2 + (q* + dt L(q*))/2`` followed by the sources.
 The first-order step is :mod:`solver.row_sweep`; both equal their NumPy twins in :mod:`solver.reference`.
 
+The same passes make the dimensionally split MUSCL-Hancock step (:class:`solver.steppers.SecondOrder` with
+``split``): the fluxes of one direction at a time (``x_fluxes`` or ``y_fluxes`` with ``half_dt > 0``: MC-limited
+states advanced half a step, :func:`solver.faces.face_flux`) and an update with that direction's fluxes alone
+(``flux_x``/``flux_y``), the sources after the last sweep.  It has no NumPy twin.
+
 Every loop covers only the active box ``[j0, j1) x [i0, i1)`` that holds all mass plus a margin: dry terrain
 costs nothing.  Loops are written as ``range(m)`` plus an offset (numba keeps a wrap-around test on signed
 starts, which blocks vectorisation) and kernels use ``error_model="numpy"``.
@@ -105,11 +110,12 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
 
 @njit(inline="always", **_JIT)
 def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, outL, jLL, iLL, outR, jRR, iRR,
-          length, dist, open_lo, open_hi, reuse_held, was_held):
+          length, dist, open_lo, open_hi, reuse_held, was_held, half_dt):
     """The flux through the face between cells (jL, iL) and (jR, iR), by :func:`solver.faces.face_flux` with MUSCL
     face states; ``n`` is the index of the normal velocity in ``vel`` (0: x faces, 1: y faces), ``g`` that of the
     gravity along the normal in ``aux``; ``inL``/``inR``: the cells are fluid; ``outL``/``outR``: their outer
-    neighbours (jLL, iLL) / (jRR, iRR) are fluid (else the cells stand in for them).
+    neighbours (jLL, iLL) / (jRR, iRR) are fluid (else the cells stand in for them).  ``half_dt``: 0 for MUSCL
+    face states, > 0 for MUSCL-Hancock states advanced by half_dt, < 0 for first-order states (the cells').
     Returns ``(F_h, F_n, F_t, F_lambda, closed, |S| L/A, held)``."""
     hL = unL = utL = lamL = kgL = gnL = fricL = 0.0
     hR = unR = utR = lamR = kgR = gnR = fricR = 0.0
@@ -133,7 +139,8 @@ def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, o
     fh, fn, ft, fl, fc, s, hold = face_flux(
         inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
         inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
-        dist, open_lo, open_hi, True, reuse_held, was_held, h_dry)
+        dist, open_lo, open_hi, half_dt >= 0.0, reuse_held, was_held, h_dry,
+        half_dt / dist if half_dt > 0.0 else 0.0)
     return fh, fn, ft, fl, fc, s * w, hold
 
 
@@ -149,8 +156,9 @@ def _put(Y, k, fh, fn, ft, fl, fc):
 
 @njit(parallel=True, **_JIT)
 def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, reuse_held, j0, j1, i0, i1,
-             held, F, rowmax):
-    """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f)."""
+             held, F, rowmax, half_dt=0.0):
+    """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f); ``half_dt``
+    as :func:`_face` (0: MUSCL)."""
     nx = q.shape[2]
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
@@ -169,7 +177,7 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
                 q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, inL, j, iL, inR, j, iR,
                 iL >= 1 and wall[j, iL - 1] == 0, j, iL - 1, iR + 1 < nx and wall[j, iR + 1] == 0, j, iR + 1,
                 fx[LEN, j, f], fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, reuse_held,
-                np.int64(held[j, f]))
+                np.int64(held[j, f]), half_dt)
             held[j, f] = hold
             _put(F[j], f, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
@@ -178,7 +186,7 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
 
 @njit(parallel=True, **_JIT)
 def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, reuse_held, j0, j1, i0, i1,
-             held, G, rowmax):
+             held, G, rowmax, half_dt=0.0):
     """Fluxes through y faces f = j0 .. j1 of columns i0 .. i1-1 (face f lies between rows f-1 and f).
 
     The normal component is v (``HV``) and the tangential one u (``HU``); otherwise as :func:`x_fluxes`.
@@ -201,7 +209,7 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
                 q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, inL, jL, i, inR, jR, i,
                 jL >= 1 and wall[jL - 1, i] == 0, jL - 1, i, jR + 1 < ny and wall[jR + 1, i] == 0, jR + 1, i,
                 fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held,
-                np.int64(held[f, i]))
+                np.int64(held[f, i]), half_dt)
             held[f, i] = hold
             _put(G[f], i, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
@@ -209,9 +217,16 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
 
 
 @njit(parallel=True, **_JIT)
-def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, turb, h_dry,
-           h_tol, h_film, sources, do_y, curvature, transverse, tracer, c_fac, j0, j1, i0, i1, stats):
+def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, turb, h_dry,
+           h_tol, h_film, sources, do_y, curvature, transverse, tracer, c_fac, j0, j1, i0, i1, stats, flux_x=True,
+           flux_y=True):
     r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
+    ``q_start`` is the state the whole step began from (``q0`` but in the second sweep of a split step): the
+    statistics count a depth as changed against it, and the closing stage's speed limit takes its signal speed.
+
+    ``flux_x``/``flux_y``: which faces' fluxes enter the balance (both, or one for a sweep of the dimensionally
+    split step, :class:`solver.steppers.SecondOrder`); ``do_y`` says the grid is 2-D, for the sources and the
+    speed limit, whichever fluxes enter.
 
     ``a = 0, qs = q0`` without sources is Heun's first stage; ``a = 1/2, qs = q0 + dt L(q0)`` with sources
     closes the step.  Each stage ends with the speed limit of :func:`solver.sources.speed_limit`: the dry-front
@@ -242,13 +257,17 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
             Le = fx[LEN, j, i + 1]
             hs = qs[H, j, i]
             Ps = 0.5 * kg[j, i] * hs * hs
-            dh = flux_difference(Le, F[j, FH, i + 1], Lw, F[j, FH, i])
-            dmx = normal_momentum_difference(Le, F[j, FN, i + 1], Lw, F[j, FN, i], Ps)
-            dmy = flux_difference(Le, F[j, FT, i + 1], Lw, F[j, FT, i])
+            dh = 0.0
+            dmx = 0.0
+            dmy = 0.0
             dl = 0.0
-            if tracer:
-                dl = flux_difference(Le, F[j, FL, i + 1], Lw, F[j, FL, i])
-            if do_y:
+            if flux_x:
+                dh = flux_difference(Le, F[j, FH, i + 1], Lw, F[j, FH, i])
+                dmx = normal_momentum_difference(Le, F[j, FN, i + 1], Lw, F[j, FN, i], Ps)
+                dmy = flux_difference(Le, F[j, FT, i + 1], Lw, F[j, FT, i])
+                if tracer:
+                    dl = flux_difference(Le, F[j, FL, i + 1], Lw, F[j, FL, i])
+            if do_y and flux_y:
                 Ls = fy[LEN, j, i]
                 Ln = fy[LEN, j + 1, i]
                 dh += flux_difference(Ln, G[j + 1, FH, i], Ls, G[j, FH, i])
@@ -329,9 +348,10 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
                     if j >= 1:
                         sig = max(sig, P[j - 1, PSIG, i])
                 if a > 0.0:
-                    h0 = q0[H, j, i]
+                    h0 = q_start[H, j, i]
                     w0 = h0 > h_dry
-                    sig = max(sig, signal_speed(q0[HU, j, i] / h0 if w0 else 0.0, q0[HV, j, i] / h0 if w0 else 0.0,
+                    sig = max(sig, signal_speed(q_start[HU, j, i] / h0 if w0 else 0.0,
+                                                q_start[HV, j, i] / h0 if w0 else 0.0,
                                                 aux[GZ, j, i], h0 if w0 else 0.0, c_fac))
                 mx, my = speed_limit(mx, my, h, sig + dt * math.sqrt(aux[GX, j, i] ** 2 + aux[GY, j, i] ** 2))
             qn[H, j, i] = h
@@ -345,7 +365,7 @@ def update(q0, qs, qn, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, 
                 if thick:
                     moving = 1.0
                     ke += 0.5 * (mx * mx + my * my) / h / inva
-            if h != q0[H, j, i] and (thick or q0[H, j, i] > h_film):
+            if h != q_start[H, j, i] and (thick or q_start[H, j, i] > h_film):
                 changed = 1.0
             if h > 0.0:
                 ilo = min(ilo, i)

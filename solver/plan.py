@@ -27,7 +27,8 @@ class Setup:
     open; ``tanphi = tan(phi_bed)``, ``sin_phi_int``, ``visc = 2 v_f mu / rho``, ``turb = g / xi`` (Voellmy; 0:
     none); ``h_dry`` the depth below which a cell has no velocity and ``h_tol`` the round-off below zero that is
     clipped; ``h_film`` the depth (the grain diameter) below which a moving or changing cell is not counted in the
-    step's statistics; ``margin`` the cells the active box grows by (the stencil's reach).
+    step's statistics; ``margin`` the cells the active box grows by (the stencil's reach); ``split``: the
+    second-order step is dimensionally split (:class:`solver.steppers.SecondOrder`).
     """
 
     aux: np.ndarray
@@ -53,6 +54,7 @@ class Setup:
     tracer: bool
     order: int
     margin: int
+    split: bool = False
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -80,10 +82,11 @@ class State:
 
 
 def make_setup(scene: Scene, material: Material, order: int = 1, h_dry: float | None = None,
-               tracer: bool = False, transverse: bool | None = None) -> Setup:
+               tracer: bool = False, transverse: bool | None = None, split: bool = False) -> Setup:
     """The fixed part of a run of ``scene`` with ``material``; ``tracer``: λ is carried with the flow;
     ``transverse``: the transverse-shear source (None: wherever the grid has more than one row; False for models
-    without it, as the dilatancy model's κ = 1 momentum equations)."""
+    without it, as the dilatancy model's κ = 1 momentum equations); ``split``: dimensionally split second-order
+    steps (order 2 only)."""
     t = scene.terrain
     ny, nx = t.shape
     hmax = float(scene.depth.max()) if scene.depth.size else 0.0
@@ -93,6 +96,10 @@ def make_setup(scene: Scene, material: Material, order: int = 1, h_dry: float | 
         raise ValueError(f"h_dry must be a finite depth >= 0 m, got {h_dry!r}")
     if order not in (1, 2):
         raise ValueError(f"order must be 1 or 2, got {order!r}")
+    if not isinstance(split, (bool, np.bool_)):
+        raise ValueError(f"split must be True or False, got {split!r}")
+    if split and order != 2:
+        raise ValueError("split = True needs order = 2: the first-order row sweep is unsplit")
     k_act, k_pass = material.k_act_pass
     e = scene.edges
     return Setup(
@@ -105,7 +112,7 @@ def make_setup(scene: Scene, material: Material, order: int = 1, h_dry: float | 
         k_strain=material.k_strain, do_y=ny > 1, curvature=t.curved,
         transverse=ny > 1 and material.internal_friction and (transverse is None or bool(transverse)),
         tracer=bool(tracer),
-        order=order, margin=2 + (order == 2))
+        order=order, margin=2 + (order == 2), split=bool(split))
 
 
 def initial_state(scene: Scene, material: Material, setup: Setup) -> State:

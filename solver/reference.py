@@ -190,7 +190,8 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
         drive = 0.5 * (L["kg"] * L["h"] ** 2 - R["kg"] * R["h"] ** 2) + \
             0.5 * (L["gn"] * L["h"] + R["gn"] * R["h"]) * dist
         resist = 0.5 * (L["fric"] * L["h"] + R["fric"] * R["h"]) * dist
-        held_both = both & L["rest"] & R["rest"] & ((L["h"] > 0.0) | (R["h"] > 0.0)) & (np.abs(drive) <= resist)
+        held_both = (both & L["rest"] & R["rest"] & ((L["h"] > 0.0) | (R["h"] > 0.0)) & (np.abs(drive) <= resist)
+                     & (resist > 0.0))
         one = both & (L["rest"] != R["rest"])
         held_left = one & L["rest"] & (L["h"] > h_dry) & (fh > 0.0) & (drive <= resist)
         held_right = one & R["rest"] & (R["h"] > h_dry) & (fh < 0.0) & (-drive <= resist)

@@ -159,7 +159,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
              rest_duration: float = 0.5, max_steps: int = 50_000_000,
              pore_pressure: PorePressure | Dilatancy | None = None, deposit_threshold: float | None = None,
              deposit_ke_fraction: float = 1e-3, deposit_window: float | None = None,
-             max_wall_time: float | None = None, progress=None, check: bool = True) -> Result:
+             max_wall_time: float | None = None, progress=None, check: bool = True, split: bool = False) -> Result:
     """Run one debris-flow simulation from release (t = 0) to ``t_end`` or until the mass stops.
 
     Parameters
@@ -200,6 +200,10 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         scene's kinematic bound and the step has not collapsed, and at the end that the volume balances
         (:mod:`solver.health`); a failed check raises :class:`~solver.health.InstabilityError` naming the check,
         the step, the time and the cell.
+    split : second order only: dimensionally split steps (an x sweep and a y sweep, alternating in order, each with
+        its own Courant number, :class:`~solver.steppers.SecondOrder`) instead of the unsplit step whose time step
+        sums the two directions' wave speeds; about half the steps on a 2-D flow (``docs/benchmarks.md``).  No
+        effect on a 1-D grid.
     """
     if not isinstance(scene, Scene):
         raise ValueError(f"scene must be a solver.Scene, got {type(scene).__name__}")
@@ -217,6 +221,10 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         _check("arrival_depth", arrival_depth, 0.0, math.inf, hi_open=True)
     if order not in (1, 2):
         raise ValueError(f"order must be 1 or 2, got {order!r}")
+    if not isinstance(split, (bool, np.bool_)):
+        raise ValueError(f"split must be True or False, got {split!r}")
+    if split and order != 2:
+        raise ValueError("split = True needs order = 2: the first-order scheme is unsplit")
     _check("rest_ke_fraction", rest_ke_fraction, 0.0, 1.0, hi_open=True)
     _check("rest_duration", rest_duration, 0.0, math.inf, lo_open=False, hi_open=True)
     if max_wall_time is not None:
@@ -246,7 +254,8 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     dilatant = isinstance(pore_pressure, Dilatancy)
     if dilatant:
         material = pore_pressure.kernel_material(material)
-    setup = make_setup(scene, material, order, h_dry, tracer=pore.tracer, transverse=False if dilatant else None)
+    setup = make_setup(scene, material, order, h_dry, tracer=pore.tracer, transverse=False if dilatant else None,
+                       split=split)
     state = initial_state(scene, material, setup)
     pore.start(state)
     stepper = make_stepper(setup, state, cfl, keep_mass_flux=pore.keep_mass_flux)
@@ -371,7 +380,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
         moving_fraction=history_moving[-1] if history_moving else 0.0,
         history_time=np.asarray(history_t), history_moving=np.asarray(history_moving),
         history_ke=np.asarray(history_ke), history_snout=np.asarray(history_snout),
-        settings=dict(order=order, cfl=cfl, h_dry=setup.h_dry, arrival_depth=arrival_depth,
+        settings=dict(order=order, split=setup.split, cfl=cfl, h_dry=setup.h_dry, arrival_depth=arrival_depth,
                       rest_ke_fraction=rest_ke_fraction, rest_duration=rest_duration, t_end=t_end,
                       deposit_threshold=float(deposit_threshold), deposit_ke_fraction=float(deposit_ke_fraction),
                       deposit_window=float(deposit_window), grain_diameter=material.grain_diameter,

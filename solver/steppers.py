@@ -140,14 +140,37 @@ def fall_limit(setup: Setup, d: float, lam_max: float, cfl: float) -> float:
 
 
 class SecondOrder(_Stepper):
-    """MUSCL-minmod face states with Heun's two-stage Runge-Kutta step; sources after the second stage."""
+    """Second order, by one of two steps; sources after the last stage or sweep.
+
+    Unsplit (the default): MUSCL-minmod face states with Heun's two-stage Runge-Kutta step, both directions'
+    fluxes in each stage, ``dt = cfl / (rate_x + rate_y)``.  Heun with minmod is TVD only up to a Courant number of
+    1/2 per direction, which the summed rate keeps.
+
+    Split (``setup.split``): MUSCL-Hancock sweeps, one per direction (Toro 2009, sec. 14.4 and 16.3): the face
+    states are the minmod reconstruction advanced half a step by the 1-D equations along the sweep
+    (:func:`solver.faces.face_flux` with ``nu``), one flux pass and one update a sweep; in 2-D an x sweep and a y
+    sweep, their order alternating from step to step (Strang 1968).  Each sweep is TVD up to a Courant number of 1
+    in its own direction, so ``dt = cfl / max(rate_x, rate_y)``: about half the steps of the unsplit step on a
+    flow that moves along both axes, each with half its flux passes.  The faces held by the static Coulomb hold are
+    decided for both directions from the state the step starts from (the second sweep's by a first-order flux pass
+    of that state, :meth:`_split_rate`) and kept through the step, so a state at rest that friction holds stays a
+    fixed point.  The first sweep's rate is estimated by the last step's second sweep, which ran in its direction; a
+    step whose sweeps came out above ``CFL_MAX`` is redone at ``cfl`` over the larger rate.
+    """
 
     stages = 2
 
     def __init__(self, setup: Setup, state: State, cfl: float = 0.8, keep_mass_flux: bool = False):
         super().__init__(setup, state, cfl, keep_mass_flux)
         ny, nx = setup.shape
+        self.split = bool(setup.split)
+        if self.split:
+            self.stages = 1     # a split step takes each cell through one update of the scheme, as first order does
+        self.x_first = True
+        self.rate_next = None           # split: the estimated rate of the next step's first sweep
+        self.last_sweep_rate = 0.0
         self.qs = state.q.copy()
+        self.q1 = state.q.copy() if self.split and setup.do_y else None
         self.vel = np.zeros((2, ny, nx))
         self.P = np.zeros((ny, NPRIM, nx))
         self.kg = np.zeros((ny, nx))
@@ -157,94 +180,171 @@ class SecondOrder(_Stepper):
         self.held_y = np.zeros((ny + 1, nx), np.uint8)
         self.rate_x = np.zeros(ny)
 
-    def fluxes(self, q: np.ndarray, box, reuse_held: bool = False, relax_k: bool = True) -> float:
-        """Coefficients and fluxes of the stage state ``q``; returns its rate.  ``reuse_held``: keep the faces
-        held at the start of the step; ``relax_k``: let k relax with strain over the last step."""
+    def fluxes(self, q: np.ndarray, box, reuse_held: bool = False, relax_k: bool = True, x: bool = True,
+               y: bool = True, half_dt: float = 0.0, coefficients: bool = True):
+        """Coefficients and fluxes of the stage state ``q`` (through the x faces if ``x``, the y faces if ``y``
+        and the grid is 2-D); returns the rates ``(rate_x, rate_y)`` (0 for a direction left out).
+        ``reuse_held``: keep the faces held at the start of the step; ``relax_k``: let k relax with strain over
+        the last step; ``half_dt``: the face states, as :func:`solver.muscl.x_fluxes` (0 MUSCL, > 0 MUSCL-Hancock,
+        < 0 first order); ``coefficients``: False where those of ``q`` are already in place."""
         s, p = self.setup, self
         j0, j1, i0, i1 = box
-        cell_coefficients(q, s.aux, s.wall, self.state.lam, s.k_act, s.k_pass, s.mode, s.h_dry, j0, j1, i0, i1,
-                          self.state.kap, p.kg, p.vel, p.P, s.fx, s.fy, s.k_strain,
-                          self.state.dt_prev if relax_k and not reuse_held else 0.0)
-        x_fluxes(q, p.vel, p.kg, self.state.lam, s.aux, s.fx, s.wall, s.tanphi, s.h_dry, s.open_x[0], s.open_x[1],
-                 reuse_held, j0, j1, i0, i1, p.held_x, p.F, p.rate_x)
-        rate = float(p.rate_x[j0:j1].max())
-        if s.do_y:
+        if coefficients:
+            cell_coefficients(q, s.aux, s.wall, self.state.lam, s.k_act, s.k_pass, s.mode, s.h_dry, j0, j1, i0, i1,
+                              self.state.kap, p.kg, p.vel, p.P, s.fx, s.fy, s.k_strain,
+                              self.state.dt_prev if relax_k and not reuse_held else 0.0)
+        rx = ry = 0.0
+        if x:
+            x_fluxes(q, p.vel, p.kg, self.state.lam, s.aux, s.fx, s.wall, s.tanphi, s.h_dry, s.open_x[0],
+                     s.open_x[1], reuse_held, j0, j1, i0, i1, p.held_x, p.F, p.rate_x, half_dt)
+            rx = float(p.rate_x[j0:j1].max())
+        if y and s.do_y:
             y_fluxes(q, p.vel, p.kg, self.state.lam, s.aux, s.fy, s.wall, s.tanphi, s.h_dry, s.open_y[0],
-                     s.open_y[1], reuse_held, j0, j1, i0, i1, p.held_y, p.G, p.rate_y)
-            rate += float(p.rate_y[j0:j1 + 1].max())
-        return rate
+                     s.open_y[1], reuse_held, j0, j1, i0, i1, p.held_y, p.G, p.rate_y, half_dt)
+            ry = float(p.rate_y[j0:j1 + 1].max())
+        return rx, ry
 
-    def _edge_outflow(self, box) -> float:
-        """Volume flux (m^3/s) leaving through open domain edges, from the fluxes now in F and G."""
+    def _edge_outflow(self, box, x: bool = True, y: bool = True) -> float:
+        """Volume flux (m^3/s) leaving through open domain edges, from the fluxes now in F (if ``x``) and G (if
+        ``y``)."""
         s, p = self.setup, self
         j0, j1, i0, i1 = box
         ny, nx = s.shape
         out = 0.0
-        if s.open_x[0] and i0 == 0:
+        if x and s.open_x[0] and i0 == 0:
             out -= float(np.dot(s.fx[LEN, j0:j1, 0], p.F[j0:j1, FH, 0]))
-        if s.open_x[1] and i1 == nx:
+        if x and s.open_x[1] and i1 == nx:
             out += float(np.dot(s.fx[LEN, j0:j1, nx], p.F[j0:j1, FH, nx]))
-        if s.do_y:
+        if y and s.do_y:
             if s.open_y[0] and j0 == 0:
                 out -= float(np.dot(s.fy[LEN, 0, i0:i1], p.G[0, FH, i0:i1]))
             if s.open_y[1] and j1 == ny:
                 out += float(np.dot(s.fy[LEN, ny, i0:i1], p.G[ny, FH, i0:i1]))
         return out
 
-    def _update(self, q0, qs, qn, a, dt, box, sources: bool) -> bool:
+    def _update(self, q0, qs, qn, a, dt, box, sources: bool, x: bool = True, y: bool = True) -> bool:
         s, p = self.setup, self
         j0, j1, i0, i1 = box
-        update(q0, qs, qn, a, dt, p.F, p.G, s.aux, s.fx, s.fy, s.wall, self.state.lam, self.state.kap, p.kg, p.P,
-               s.tanphi, s.sin_phi_int, s.visc, s.turb, s.h_dry, s.h_tol, s.h_film, sources, s.do_y, s.curvature,
-               s.transverse, s.tracer, max(1.0, s.k_pass), j0, j1, i0, i1, p.stats)
+        update(q0, qs, qn, self.state.q, a, dt, p.F, p.G, s.aux, s.fx, s.fy, s.wall, self.state.lam,
+               self.state.kap, p.kg, p.P, s.tanphi, s.sin_phi_int, s.visc, s.turb, s.h_dry, s.h_tol, s.h_film,
+               sources, s.do_y, s.curvature, s.transverse, s.tracer, max(1.0, s.k_pass), j0, j1, i0, i1, p.stats,
+               x, y)
         return float(p.stats[j0:j1, ST_HMIN].min()) >= 0.0
 
-    def advance(self, box, dt: float, fluxes_known: bool = False):
-        """One Heun step of length dt from the state into :attr:`qn`; returns ``(outflow volume, positivity ok,
-        rate of the state)``.  ``fluxes_known``: :meth:`fluxes` of the state has just run (k already moved)."""
+    def _heun(self, box, dt: float):
+        """Heun's unsplit step of length dt from the state into :attr:`qn`, the state's fluxes already in F and G;
+        returns ``(outflow volume, positivity ok)``."""
         q = self.state.q
-        rate = math.nan
-        if not fluxes_known:
-            rate = self.fluxes(q, box, relax_k=False)
         out = 0.5 * dt * self._edge_outflow(box)
         if not self._update(q, q, self.qs, 0.0, dt, box, False):
-            return 0.0, False, rate
+            return 0.0, False
         if self.keep_mass_flux:
             self._keep_mass_flux(box, 0.0)
         self.fluxes(self.qs, box, reuse_held=True)
         if self.keep_mass_flux:
             self._keep_mass_flux(box, 1.0)
         out += 0.5 * dt * self._edge_outflow(box)
-        return out, self._update(q, self.qs, self.qn, 0.5, dt, box, True), rate
+        return out, self._update(q, self.qs, self.qn, 0.5, dt, box, True)
 
-    def _keep_mass_flux(self, box, stage: float) -> None:
-        """The step's mass flux is the mean of the two stages' (Heun): store half of stage 1's, then add half of
-        stage 2's."""
+    def _sweep(self, q0, qn, dt: float, box, x: bool, sources: bool, coefficients: bool = True,
+               decide: bool = False):
+        """One MUSCL-Hancock sweep of length dt from ``q0`` into ``qn`` along x (``x``) or y: ``coefficients``
+        False where those of q0 are in place, ``decide`` to decide its faces' holds (else keep them); returns
+        ``(outflow volume, positivity ok, rate of its faces)``."""
+        rate = max(self.fluxes(q0, box, reuse_held=not decide, relax_k=False, x=x, y=not x, half_dt=0.5 * dt,
+                               coefficients=coefficients))
+        if self.keep_mass_flux:
+            self._keep_mass_flux(box, 0.0, x, not x, whole=True)
+        out = dt * self._edge_outflow(box, x, not x)
+        return out, self._update(q0, q0, qn, 0.0, dt, box, sources, x, not x), rate
+
+    def advance(self, box, dt: float, fluxes_known: bool = False):
+        """One step of length dt from the state into :attr:`qn`; returns ``(outflow volume, positivity ok,
+        rate)``.  Unsplit: the rate of the state (nan if ``fluxes_known``: :meth:`fluxes` of the state has just
+        run, k already moved).  Split: the larger rate of the sweeps' faces (the last sweep's in
+        :attr:`last_sweep_rate`); ``fluxes_known``: the state's coefficients are in place and the first sweep
+        decides its holds (the first try of a step)."""
+        q = self.state.q
+        if not self.split:
+            rate = math.nan
+            if not fluxes_known:
+                rate = sum(self.fluxes(q, box, relax_k=False))
+            out, ok = self._heun(box, dt)
+            return out, ok, rate
+        first = fluxes_known
+        if not self.setup.do_y:
+            out, ok, rate = self._sweep(q, self.qn, dt, box, True, True, not first, first)
+            self.last_sweep_rate = rate
+            return out, ok, rate
+        x1 = self.x_first
+        out1, ok, rate1 = self._sweep(q, self.q1, dt, box, x1, False, not first, first)
+        if not ok:
+            return 0.0, False, rate1
+        out2, ok, rate2 = self._sweep(self.q1, self.qn, dt, box, not x1, True)
+        self.last_sweep_rate = rate2
+        return out1 + out2, ok, max(rate1, rate2)
+
+    def _keep_mass_flux(self, box, stage: float, x: bool = True, y: bool = True, whole: bool = False) -> None:
+        """The step's mass flux: Heun's is the mean of its two stages' (store half of stage 1's, then add half of
+        stage 2's); a sweep's (``whole``) is its one flux, for its direction (``x``, ``y``)."""
         j0, j1, i0, i1 = box
         p = self
+        do_y = self.setup.do_y and y
+        w = 1.0 if whole else 0.5
         if stage == 0.0:
-            p.mfx[j0:j1, i0:i1 + 1] = 0.5 * p.F[j0:j1, FH, i0:i1 + 1]
-            p.mfy[j0:j1 + 1, i0:i1] = 0.5 * p.G[j0:j1 + 1, FH, i0:i1] if self.setup.do_y else 0.0
+            if x:
+                p.mfx[j0:j1, i0:i1 + 1] = w * p.F[j0:j1, FH, i0:i1 + 1]
+            if y:
+                p.mfy[j0:j1 + 1, i0:i1] = w * p.G[j0:j1 + 1, FH, i0:i1] if do_y else 0.0
         else:
-            p.mfx[j0:j1, i0:i1 + 1] += 0.5 * p.F[j0:j1, FH, i0:i1 + 1]
-            if self.setup.do_y:
+            if x:
+                p.mfx[j0:j1, i0:i1 + 1] += 0.5 * p.F[j0:j1, FH, i0:i1 + 1]
+            if do_y:
                 p.mfy[j0:j1 + 1, i0:i1] += 0.5 * p.G[j0:j1 + 1, FH, i0:i1]
 
     def step(self, box, dt_limit: float):
-        """Fluxes of the state, dt = cfl / rate (at most ``dt_limit``), Heun's step, halvings if a depth would go
-        negative, accept; returns (dt, outflow)."""
-        rate = self.fluxes(self.state.q, box)
+        """Fluxes of the state, dt = cfl / rate (at most ``dt_limit``), the step, a redo if a split step came out
+        above ``CFL_MAX``, halvings if a depth would go negative, accept; returns (dt, outflow)."""
+        if self.split:
+            rate = self._split_rate(box)
+        else:
+            rate = sum(self.fluxes(self.state.q, box))
         dt = min(self.cfl / rate if rate > 0.0 else dt_limit, dt_limit)
-        for attempt in range(MAX_HALVINGS):
-            out, ok, _ = self.advance(box, dt, fluxes_known=(attempt == 0))
-            if ok:
+        known = True
+        for _ in range(MAX_HALVINGS + 2):
+            out, ok, rate2 = self.advance(box, dt, fluxes_known=known)
+            known = False
+            if self.split and ok and dt * rate2 > CFL_MAX:
+                self.cfl_retries += 1
+                rate = max(rate, rate2)
+                dt = min(self.cfl / rate, dt_limit)
+            elif ok:
                 break
-            self.positivity_retries += 1
-            dt *= 0.5
+            else:
+                self.positivity_retries += 1
+                dt *= 0.5
         else:
             raise FloatingPointError(f"depth stayed negative after {MAX_HALVINGS} halvings of the time step")
+        if self.split:
+            self.x_first = not self.x_first
+            self.rate_next = self.last_sweep_rate      # the next step's first sweep runs in this one's last direction
         self.accept(box, dt)
         return dt, out
+
+    def _split_rate(self, box) -> float:
+        """The state's coefficients (k relaxed over the last step) and the rate a split step starts from.  The
+        second sweep's faces are held or not as the state at the step's start decides, so its direction's
+        first-order fluxes of the state run here, with its rate; the first sweep decides its own holds on the same
+        state, and its rate is estimated by the last step's second sweep, which ran in its direction (the first
+        step runs both directions here)."""
+        q = self.state.q
+        if self.rate_next is None:
+            return max(self.fluxes(q, box, half_dt=-1.0))
+        if not self.setup.do_y:
+            self.fluxes(q, box, x=False, y=False)
+            return self.rate_next
+        x1 = self.x_first
+        return max(max(self.fluxes(q, box, x=not x1, y=x1, half_dt=-1.0)), self.rate_next)
 
 
 def make_stepper(setup: Setup, state: State, cfl: float = 0.8, keep_mass_flux: bool = False):

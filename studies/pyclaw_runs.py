@@ -5,11 +5,13 @@ same exact or reference solution as the project's runs.
     pip install .[bench]        # builds Clawpack from source: needs gfortran
 
 Variants (``VARIANTS``): the HLLE solver at first order, HLLE with the MC limiter at second order, and the Roe
-solver with entropy fix and the MC limiter at second order; in 2-D every one is unsplit, the HLLE ones without
-transverse waves (PyClaw's HLLE has none) and Roe with both transverse corrections (corner-transport upwind,
-``transverse_waves = 2``), which is what lets its Courant number approach 1 in each direction at once.  Extrapolation
+solver with entropy fix and the MC limiter at second order, unsplit with both transverse corrections
+(corner-transport upwind, ``transverse_waves = 2``) and dimensionally split (Godunov splitting, PyClaw's
+``dimensional_split``); the HLLE ones are unsplit without transverse waves.  CTU and splitting are what let a
+Courant number approach 1 in each direction at once.  Extrapolation
 (outflow) at every edge, as the project's open edges; ``cfl_desired`` / ``cfl_max`` 0.9 / 1.0, and 0.45 / 0.5 for
-the unsplit 2-D runs without transverse waves (PyClaw's recommended values; at 0.9 HLLE blows up); the first step is sized from the release's gravity-wave speed so that it is not rejected.
+the unsplit 2-D runs without transverse waves (PyClaw's recommended values; at 0.9 HLLE blows up); the first
+step is sized from the release's gravity-wave speed so that it is not rejected.
 
 A run whose depth ends non-finite (or that raises) is reported with error ``nan``: Roe and second-order HLLE
 meet dry or nearly dry beds with a negative or zero depth, from which their wave speeds are not real.
@@ -30,6 +32,7 @@ VARIANTS = {
     "PyClaw HLLE o1": dict(solver="hlle", order=1, transverse=0),
     "PyClaw HLLE o2 MC": dict(solver="hlle", order=2, transverse=0),
     "PyClaw Roe o2 MC (CTU)": dict(solver="roe", order=2, transverse=2),
+    "PyClaw Roe o2 MC (split)": dict(solver="roe", order=2, transverse=0, split=True),
 }
 G = 9.81
 
@@ -51,12 +54,12 @@ def _solver(dim: int, variant: dict):
     solver.order = variant["order"]
     solver.limiters = pyclaw.limiters.tvd.MC if variant["order"] == 2 else pyclaw.limiters.tvd.minmod
     if dim == 2:
-        solver.dimensional_split = False
+        solver.dimensional_split = bool(variant.get("split", False))
         solver.transverse_waves = variant["transverse"]
     solver.all_bcs = pyclaw.BC.extrap
     # PyClaw's recommended Courant numbers: 0.9 / 1.0 with the transverse corrections (and in 1-D), 0.45 / 0.5
     # unsplit without them (at 0.9 HLLE blows up on the wet bed)
-    unsplit_plain = dim == 2 and variant["transverse"] == 0
+    unsplit_plain = dim == 2 and variant["transverse"] == 0 and not variant.get("split", False)
     solver.cfl_desired, solver.cfl_max = (0.45, 0.5) if unsplit_plain else (0.9, 1.0)
     solver.max_steps = 100_000
     return solver

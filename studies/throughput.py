@@ -50,12 +50,15 @@ def wet_scene(n: int, seed: int = 0) -> tuple[Scene, Material]:
     return Scene(t, h0), Material(phi_bed=29.0, phi_int=40.0)
 
 
-def numba_rate(n, order, threads, steps, repeat) -> float:
+def numba_rate(n, order, threads, steps, repeat, split: bool = False) -> float:
+    """Cell updates per second of :func:`solver.simulate` on the wet debris grid: a first-order or split step
+    counts one update a cell, an unsplit second-order step two (its two Heun stages)."""
     numba.set_num_threads(threads)
     scene, mat = wet_scene(n)
     rates = []
     for _ in range(repeat):
-        r = simulate(scene, mat, t_end=1e9, order=order, stop_at_rest=False, max_steps=steps, track_maxima=False)
+        r = simulate(scene, mat, t_end=1e9, order=order, stop_at_rest=False, max_steps=steps, track_maxima=False,
+                     split=split)
         rates.append(r.cell_updates / r.wall_time)
     return float(np.median(rates))
 
@@ -241,8 +244,11 @@ def main(argv=None):
           f"numpy {np.__version__}, {allt} numba threads available")
     numba_rate(32, 1, 1, 3, 1)      # warm-up: compile (or load the cache) outside the timings
     numba_rate(32, 2, 1, 3, 1)
-    print("million cell updates per second (median of %d runs of %d steps)" % (a.repeat, a.steps))
-    hdr = f"{'grid':>6} {'o1 1thr':>8} {'o1 all':>8} {'o2 1thr':>8} {'o2 all':>8} {'numpy o1':>9} {'o1/numpy':>9}"
+    numba_rate(32, 2, 1, 3, 1, split=True)
+    print("million cell updates per second (median of %d runs of %d steps; an unsplit second-order step counts two "
+          "updates a cell, its two stages, a split one one)" % (a.repeat, a.steps))
+    hdr = (f"{'grid':>6} {'o1 1thr':>8} {'o1 all':>8} {'o2 1thr':>8} {'o2 all':>8} {'o2s 1thr':>9} {'numpy o1':>9} "
+           f"{'o1/numpy':>9}")
     print(hdr)
     for n in a.sizes:
         steps = max(20, a.steps * 256 * 256 // (n * n)) if n > 256 else a.steps
@@ -250,9 +256,10 @@ def main(argv=None):
         r1a = numba_rate(n, 1, allt, steps, a.repeat)
         r21 = numba_rate(n, 2, 1, steps, a.repeat)
         r2a = numba_rate(n, 2, allt, steps, a.repeat)
+        r2s = numba_rate(n, 2, 1, steps, a.repeat, split=True)
         rn = numpy_rate(n, max(3, steps // 4), a.repeat) if n <= a.numpy_max else float("nan")
-        print(f"{n:>5}² {r11 / 1e6:8.1f} {r1a / 1e6:8.1f} {r21 / 1e6:8.1f} {r2a / 1e6:8.1f} {rn / 1e6:9.2f} "
-              f"{r11 / rn:9.1f}")
+        print(f"{n:>5}² {r11 / 1e6:8.1f} {r1a / 1e6:8.1f} {r21 / 1e6:8.1f} {r2a / 1e6:8.1f} {r2s / 1e6:9.1f} "
+              f"{rn / 1e6:9.2f} {r11 / rn:9.1f}")
     bw = bandwidth()
     print(f"\nyardstick and roof: a bare first-order shallow-water HLL kernel (studies.throughput.bare_hll_step) on "
           f"the same grids, one thread; memory bandwidth {bw / 1e9:.1f} GB/s (NumPy copy); the DFE kernel's rate "

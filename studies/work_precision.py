@@ -3,6 +3,9 @@ solutions (issue 12; results in ``docs/benchmarks.md``).
 
     python -m studies.work_precision [--out FOLDER] [--quick] [--problems NAME ...] [--repeat 3] [--threads 1]
 
+Schemes: first order (the row sweep), second order unsplit (MUSCL-minmod with Heun's step) and second order split
+(``split=True``: MC-limited MUSCL-Hancock sweeps, :class:`solver.steppers.SecondOrder`).
+
 Problems (every one with the project at the equations of its exact solution):
 
 * ``ritter``: dam break on a dry frictionless bed, 1-D (SWASHES: L = 10 m, dam at 5 m, 5 mm, t = 6 s);
@@ -132,13 +135,13 @@ def rel_l1(h, exact, w) -> float:
     return float(np.abs(h - exact)[w].sum() / np.abs(exact)[w].sum())
 
 
-def run_solver(problem: Problem, n: int, order: int, repeat: int):
-    """(error, median wall s, steps) of :func:`solver.simulate`."""
+def run_solver(problem: Problem, n: int, order: int, repeat: int, split: bool = False):
+    """(error, median wall s, steps) of :func:`solver.simulate` (``split``: the split MUSCL-Hancock step)."""
     scene, mat, t_end = problem.build(n)
     times, r = [], None
     for _ in range(repeat):
         t0 = time.perf_counter()
-        r = simulate(scene, mat, t_end, order=order, stop_at_rest=False, track_maxima=False)
+        r = simulate(scene, mat, t_end, order=order, stop_at_rest=False, track_maxima=False, split=split)
         times.append(time.perf_counter() - t0)
     exact = problem.truth(scene.terrain)
     return rel_l1(r.depth, exact, _window(problem, scene.terrain)), float(np.median(times)), r.steps
@@ -216,6 +219,37 @@ def flume_self_convergence(dxs=FLUME_DX, order: int = 1, repeat: int = 1) -> lis
     return rows
 
 
+def time_at_error(rows: list, error: float) -> float:
+    """Wall time a curve of ``(N, error, wall, steps)`` rows takes to reach ``error``, by log-log interpolation
+    between its two bracketing resolutions (nan outside the curve's range or where it failed)."""
+    pts = sorted((r[1], r[2]) for r in rows if math.isfinite(r[1]) and r[1] > 0.0)
+    for (e0, t0), (e1, t1) in zip(pts, pts[1:]):
+        if e0 <= error <= e1:
+            if e1 == e0:
+                return t0
+            w = math.log(error / e0) / math.log(e1 / e0)
+            return math.exp((1.0 - w) * math.log(t0) + w * math.log(t1))
+    return math.nan
+
+
+def equal_error_lines(rows: dict, ours: tuple = ("order 2, split", "order 2", "order 1")) -> list:
+    """For every PyClaw point that ran, the project's times to the same error, as ratios to PyClaw's time."""
+    out = []
+    for label, rs in rows.items():
+        if not label.startswith("PyClaw"):
+            continue
+        for n, err, wall, _ in rs:
+            if not math.isfinite(err):
+                continue
+            ratios = []
+            for mine in ours:
+                t = time_at_error(rows.get(mine, []), err)
+                ratios.append(f"{mine} {t / wall:.2f}x" if math.isfinite(t) else f"{mine} -")
+            out.append(f"  {label} at N = {n} (error {err:.3g}, {wall:.3g} s): time to its error, " +
+                       ", ".join(ratios))
+    return out
+
+
 def observed(errors) -> list:
     e = np.asarray(errors, float)
     return [math.nan] + list(np.log2(e[:-1] / e[1:]))
@@ -250,11 +284,12 @@ def main(argv=None) -> None:
     for name in args.problems:
         prob = PROBLEMS[name]
         sizes = prob.sizes[:1] if args.quick else prob.sizes
-        for order in (1, 2):                                  # compile (or load) every kernel before timing
+        for order, split in ((1, False), (2, False), (2, True)):   # compile (or load) every kernel before timing
             sc, mat, _ = prob.build(sizes[0])
-            simulate(sc, mat, 1e-3, order=order, stop_at_rest=False, track_maxima=False)
+            simulate(sc, mat, 1e-3, order=order, stop_at_rest=False, track_maxima=False, split=split)
         runs = [("order 1", lambda n: run_solver(prob, n, 1, repeat), sizes),
                 ("order 2", lambda n: run_solver(prob, n, 2, repeat), sizes),
+                ("order 2, split", lambda n: run_solver(prob, n, 2, repeat, split=True), sizes),
                 ("NumPy twin, order 1", lambda n: run_twin(prob, n, repeat),
                  [n for n in sizes if n in prob.twin_sizes])]
         if with_pyclaw and name in PYCLAW_PROBLEMS:
@@ -267,12 +302,16 @@ def main(argv=None) -> None:
                     rows[label].append((n, *fn(n)))
         results[name] = rows
         lines.append(f"{name}: {prob.description}")
-        lines.append(f"  {'solver':<22}{'N':>6}{'L1 error':>12}{'order':>7}{'wall s':>10}{'steps':>8}")
+        lines.append(f"  {'solver':<26}{'N':>6}{'L1 error':>12}{'order':>7}{'wall s':>10}{'steps':>8}")
         for label, rs in rows.items():
             for (n, err, wall, steps), p in zip(rs, observed([r[1] for r in rs])):
-                lines.append(f"  {label:<22}{n:>6}{err:>12.4g}{p:>7.2f}{wall:>10.4g}{steps:>8}")
+                lines.append(f"  {label:<26}{n:>6}{err:>12.4g}{p:>7.2f}{wall:>10.4g}{steps:>8}")
+        equal = equal_error_lines(rows)
+        if equal:
+            lines.append("  at equal error (the project's time by log-log interpolation, over PyClaw's):")
+            lines += equal
         lines.append("")
-        print("\n".join(lines[-(3 + sum(len(r) for r in rows.values())):]))
+        print("\n".join(lines[-(3 + sum(len(r) for r in rows.values()) + len(equal) + bool(equal)):]))
         if not args.quick:
             _figure(args.out / f"work_precision_{name}.png", prob, rows)
     if not args.no_flume:
@@ -301,7 +340,8 @@ def _figure(path: Path, prob: Problem, rows: dict) -> None:
     fig, ax = plt.subplots(figsize=(5.5, 4.2))
     for label, rs in rows.items():
         if rs:
-            ax.loglog([r[2] for r in rs], [r[1] for r in rs], "o-", label=label)
+            ax.loglog([r[2] for r in rs], [r[1] for r in rs], "s--" if label.startswith("PyClaw") else "o-",
+                      label=label)
     ax.set_xlabel("wall time of the solve (s, one thread)")
     ax.set_ylabel("relative L1 error of the depth")
     ax.set_title(prob.description, fontsize=9)

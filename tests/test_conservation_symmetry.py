@@ -13,14 +13,14 @@ def rough_dem(n=40, seed=3):
     return z
 
 
-@pytest.mark.parametrize("order", [1, 2])
-def test_mass_conserved_in_closed_box_over_rough_dem(order):
+@pytest.mark.parametrize("order, split", [(1, False), (2, False), (2, True)])
+def test_mass_conserved_in_closed_box_over_rough_dem(order, split):
     z = rough_dem()
     t = Terrain.from_dem(z, dx=0.05)
     rng = np.random.default_rng(7)
     h0 = np.zeros(z.shape)
     h0[10:25, 8:20] = rng.uniform(0.0, 0.15, size=(15, 12))
-    r = simulate(Scene(t, h0), Material(phi_bed=15.0, phi_int=30.0), t_end=1.5, order=order,
+    r = simulate(Scene(t, h0), Material(phi_bed=15.0, phi_int=30.0), t_end=1.5, order=order, split=split,
                  save_times=np.linspace(0.1, 1.5, 15), stop_at_rest=False)
     assert r.steps > 50
     assert abs(r.mass_final - r.mass_initial) / r.mass_initial < 1e-13
@@ -45,13 +45,13 @@ def _release(ny, nx, seed):
     return h0
 
 
-@pytest.mark.parametrize("order", [1, 2])
-def test_mirror_in_x_gives_mirrored_flow(order):
+@pytest.mark.parametrize("order, split", [(1, False), (2, False), (2, True)])
+def test_mirror_in_x_gives_mirrored_flow(order, split):
     z = np.zeros((30, 36))
     h0 = _release(30, 36, 1)
     mat = Material(phi_bed=20.0, phi_int=30.0)
-    r = simulate(Scene(Terrain.from_dem(z, 0.05), h0), mat, 0.6, order=order, stop_at_rest=False)
-    m = simulate(Scene(Terrain.from_dem(z[:, ::-1], 0.05), h0[:, ::-1]), mat, 0.6, order=order,
+    r = simulate(Scene(Terrain.from_dem(z, 0.05), h0), mat, 0.6, order=order, split=split, stop_at_rest=False)
+    m = simulate(Scene(Terrain.from_dem(z[:, ::-1], 0.05), h0[:, ::-1]), mat, 0.6, order=order, split=split,
                  stop_at_rest=False)
     assert r.steps == m.steps
     np.testing.assert_allclose(m.depth[:, ::-1], r.depth, rtol=0, atol=1e-12)

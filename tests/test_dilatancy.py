@@ -123,8 +123,8 @@ def test_a_resting_layer_drains_to_hydrostatic_and_no_further():
     np.testing.assert_allclose(mixture_mass(r, t), (2700.0 * 0.61 + 1100.0 * 0.39) * 0.1 * 18 * 0.01, rtol=1e-13)
 
 
-@pytest.mark.parametrize("order", [1, 2])
-def test_mixture_mass_is_conserved_and_the_volume_balance_closes(order):
+@pytest.mark.parametrize("order, split", [(1, False), (2, False), (2, True)])
+def test_mixture_mass_is_conserved_and_the_volume_balance_closes(order, split):
     # a closed 2-D box on a slope: the flow piles against the lower wall; solid and fluid mass together are
     # conserved to round-off, and the volume changes by exactly what dilation added
     t = Terrain.plane(35.0, nx=60, ny=12, dx=0.05)
@@ -132,7 +132,7 @@ def test_mixture_mass_is_conserved_and_the_volume_balance_closes(order):
     scene = Scene(t, h0)
     model = Dilatancy()
     mass0 = float(np.sum(h0 * t.cell_area)) * (2700.0 * 0.61 + 1100.0 * 0.39)
-    r = simulate(scene, material(), 3.0, order=order, pore_pressure=model, stop_at_rest=False)
+    r = simulate(scene, material(), 3.0, order=order, split=split, pore_pressure=model, stop_at_rest=False)
     assert np.max(r.max_speed) > 1.0 and r.volume_dilated != 0.0
     np.testing.assert_allclose(mixture_mass(r, t), mass0, rtol=1e-12)
     assert r.mass_error < 1e-12

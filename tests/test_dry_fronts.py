@@ -44,8 +44,8 @@ def test_the_rear_of_a_layer_leaving_a_dry_bed_moves_within_the_riemann_invarian
     assert r.mass_error < 1e-13
 
 
-@pytest.mark.parametrize("order", [1, 2])
-def test_a_film_beside_held_resting_material_is_not_shot_off(order):
+@pytest.mark.parametrize("order, split", [(1, False), (2, False), (2, True)])
+def test_a_film_beside_held_resting_material_is_not_shot_off(order, split):
     # A 0.1 m block held by friction on a flat bed (its edge drive 0.049 is below the resistance 0.082), a film of
     # 3 h_dry beside it.  The held face transmits the block's pressure, and the film, with no mass to speak of,
     # used to leave at 66 000 m/s.  No material can move faster than the dry-front speeds |v| + 2c of the states
@@ -54,7 +54,7 @@ def test_a_film_beside_held_resting_material_is_not_shot_off(order):
     h0 = np.zeros((1, 20))
     h0[0, :10] = 0.1
     h0[0, 10] = 3e-7
-    r = simulate(Scene(t, h0), Material(phi_bed=40.0, phi_int=40.0), 2.0, order=order, stop_at_rest=False)
+    r = simulate(Scene(t, h0), Material(phi_bed=40.0, phi_int=40.0), 2.0, order=order, split=split, stop_at_rest=False)
     front = 2.0 * np.sqrt(9.81 * 0.1)
     assert r.max_speed.max() < 2.0 * front
     assert r.mass_error < 1e-14

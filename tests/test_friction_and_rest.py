@@ -59,13 +59,13 @@ def trapezoid(x, x0, h0, front, rear, top):
 
 
 @pytest.mark.parametrize("n", [100, 200, 400, 800])
-@pytest.mark.parametrize("order", [1, 2])
-def test_pile_gentler_than_friction_stays_bit_for_bit(n, order):
+@pytest.mark.parametrize("order, split", [(1, False), (2, False), (2, True)])
+def test_pile_gentler_than_friction_stays_bit_for_bit(n, order, split):
     """20 deg slope, phi_bed = 29 deg, tapers inside the Coulomb limits for K = k_pass (the plain HLL creeps by
     O(dx) here, see the verification notes)."""
     t = Terrain.plane(20.0, nx=n, dx=5.0 / n)
     h0 = trapezoid(t.x, 2.0, 0.1, front=0.04, rear=0.2, top=0.5)[None, :]
-    r = simulate(Scene(t, h0), Material(phi_bed=29.0, phi_int=40.0), t_end=4.0, order=order, stop_at_rest=False)
+    r = simulate(Scene(t, h0), Material(phi_bed=29.0, phi_int=40.0), t_end=4.0, order=order, split=split, stop_at_rest=False)
     assert np.array_equal(r.depth, h0) and np.all(r.u == 0.0)
     assert r.steps > 90     # a long run: many steps of a scheme that could creep
 

@@ -83,14 +83,14 @@ def test_the_volume_balance_is_checked_at_the_end():
         Health.at_end(math.nan, 10, 1.0)
 
 
-@pytest.mark.parametrize("order", [1, 2])
-def test_a_film_at_rest_on_a_steep_plane_does_not_outrun_free_fall(order):
+@pytest.mark.parametrize("order, split", [(1, False), (2, False), (2, True)])
+def test_a_film_at_rest_on_a_steep_plane_does_not_outrun_free_fall(order, split):
     """A 1e-6 m film's wave speed is near zero, so its CFL step was the whole run: the first step of 20 s gave it
     g_bed 20 s = 180 m/s on a 4.8 m plane whose free fall reaches 11 m/s (the stress study's members 9, 11, 12, 35,
     37 were unstable at step 1).  The step is now capped by gravity's acceleration (solver.steppers.fall_limit).
     Second order comes to 12.66 m/s at the bottom against V = 12.65 m/s (the smeared tail, solver.health)."""
     sc = stress_scene(0.1, slope=60.0, release_depth=1e-6, relief=0.0)
-    r = simulate(sc, Material(phi_bed=10.0, phi_int=30.0), 20.0, order=order)     # raises if a check fails
+    r = simulate(sc, Material(phi_bed=10.0, phi_int=30.0), 20.0, order=order, split=split)     # raises if a check fails
     assert r.steps > 10
     assert float(np.nanmax(r.max_speed)) <= 1.05 * speed_bound(sc.terrain, sc.depth, 1.0)      # 16x before
     assert r.mass_error < 1e-12

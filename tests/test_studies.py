@@ -1,6 +1,7 @@
 """Contract tests over the registry of experiments: valid scenes with the measured volumes and materials, and an
 analysis that runs on stored results; the work-precision study and its radial reference."""
 
+import math
 import pickle
 
 import numpy as np
@@ -88,8 +89,22 @@ def test_the_work_precision_study_runs_its_smallest_sizes(tmp_path):
         (_, e1, _, _), = res[name]["order 1"]
         (_, e2, _, _), = res[name]["order 2"]
         (_, et, _, _), = res[name]["NumPy twin, order 1"]
-        assert e2 < e1 < 0.1 and abs(et - e1) < 0.05 * e1
+        (_, es, _, _), = res[name]["order 2, split"]
+        assert e2 < e1 < 0.1 and abs(et - e1) < 0.05 * e1 and es < e1
     assert "PyClaw" in (tmp_path / "work_precision.txt").read_text()
+
+
+def test_equal_error_times_interpolate_a_power_law_exactly():
+    """The study's equal-error comparison: on curves error = a N^-p, time = b N^3 the log-log interpolation is
+    exact, so a curve twice as fast at every N is reported at 0.5x, outside its range as missing."""
+    from studies.work_precision import equal_error_lines, time_at_error
+    ns = (50, 100, 200, 400)
+    mine = [(n, 2.0 / n, 1e-6 * n ** 3, 0) for n in ns]
+    theirs = [(n, 2.0 / n, 2e-6 * n ** 3, 0) for n in ns[1:3]] + [(800, 2.0 / 800, 1.0, 0), (50, math.nan, 1.0, 0)]
+    assert time_at_error(mine, 2.0 / 150) == pytest.approx(1e-6 * 150 ** 3, rel=1e-12)
+    assert math.isnan(time_at_error(mine, 2.0 / 800))
+    lines = equal_error_lines({"order 2, split": mine, "PyClaw Roe": theirs}, ours=("order 2, split",))
+    assert len(lines) == 3 and all("order 2, split 0.50x" in ln for ln in lines[:2]) and lines[2].endswith("-")
 
 
 def test_the_radial_reference_conserves_volume_and_keeps_a_lake_at_rest():

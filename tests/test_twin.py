@@ -155,7 +155,7 @@ def test_second_order_step_equals_numpy_twin(seed, ny, nx, mode, tracer, strain)
     assume(rate_ref > 0.0)
     stepper = SecondOrder(setup, state)
     box = (0, setup.shape[0], 0, setup.shape[1])
-    rate = stepper.fluxes(state.q, box)
+    rate = sum(stepper.fluxes(state.q, box))       # (rate_x, rate_y): the unsplit step sums them
     assert rate == pytest.approx(rate_ref, rel=1e-12)
     _, ok, _ = stepper.advance(box, dt, fluxes_known=True)
     assume(ok)      # a step the stepper would retry at half dt

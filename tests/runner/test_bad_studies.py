@@ -26,6 +26,8 @@ CASES = [
     ("cfl zero", BASE + 'cfl = 0.0\n', ["cfl", "0"]),
     ("cfl two", BASE + 'cfl = 2.0\n', ["cfl", "2"]),
     ("order three", BASE + 'order = 3\n', ["order", "3"]),
+    ("split at first order", BASE + 'split = true\n', ["split", "order = 2"]),
+    ("split not a boolean", BASE + 'order = 2\nsplit = "yes"\n', ["split"]),
     ("dx zero", BASE.replace("dx = 0.02", "dx = 0.0"), ["dx", "0"]),
     ("t_end inf", BASE.replace("t_end = 1.0", "t_end = inf"), ["t_end", "inf"]),
     ("t_end nan", BASE.replace("t_end = 1.0", "t_end = nan"), ["t_end", "nan"]),
