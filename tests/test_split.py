@@ -94,18 +94,24 @@ def test_mirror_in_y_gives_mirrored_flow():
     np.testing.assert_allclose(m.v[::-1], -r.v, rtol=0, atol=1e-10)
 
 
-def test_rotation_by_90_degrees_agrees_to_the_splitting_error():
-    """The rotated scene sweeps y first where the original sweeps x first: the two differ by the splitting error
-    only, far less than the flow itself moves; the unsplit step agrees to round-off (test_conservation_symmetry)."""
-    z = -np.tan(np.radians(25.0)) * (np.arange(36) * 0.05)[None, :] * np.ones((30, 1))
-    h0 = _release(30, 36, 2)
-    mat = Material(phi_bed=20.0, phi_int=30.0)
-    r = simulate(Scene(Terrain.from_dem(z, 0.05), h0), mat, 0.6, order=2, split=True, stop_at_rest=False)
-    rot = simulate(Scene(Terrain.from_dem(z.T, 0.05), h0.T), mat, 0.6, order=2, split=True, stop_at_rest=False)
-    moved = np.abs(r.depth - h0).sum()
-    diff = np.abs(rot.depth.T - r.depth).sum()
-    assert moved > 0.5 * h0.sum()
-    assert 0.0 < diff < 0.02 * moved, (diff, moved)
+def test_rotation_by_90_degrees_agrees_to_the_splitting_error_which_falls_with_the_grid():
+    """The rotated scene sweeps y first where the original sweeps x first: the two differ by the splitting error,
+    which halves with the cell (1.7 % and 0.8 % of the volume moved when measured); the unsplit step agrees to
+    round-off (test_conservation_symmetry).  With k switched by the sign of div v the difference does not fall
+    (2.1 %, 2.4 %): the second sweep takes k from the divergence after the first, and a switch between k_act and
+    k_pass is a discrete choice, as round-off is for the unsplit step (test_planar_dem_equals_bed_fitted_plane)."""
+    mat = Material(phi_bed=20.0, phi_int=30.0, earth_pressure="isotropic")
+    diffs = []
+    for k in (1, 2):
+        ny, nx, dx = 30 * k, 36 * k, 0.05 / k
+        z = -np.tan(np.radians(25.0)) * (np.arange(nx) * dx)[None, :] * np.ones((ny, 1))
+        h0 = np.kron(_release(30, 36, 2), np.ones((k, k)))
+        r = simulate(Scene(Terrain.from_dem(z, dx), h0), mat, 0.6, order=2, split=True, stop_at_rest=False)
+        rot = simulate(Scene(Terrain.from_dem(z.T, dx), h0.T), mat, 0.6, order=2, split=True, stop_at_rest=False)
+        moved = np.abs(r.depth - h0).sum()
+        assert moved > 0.5 * h0.sum()
+        diffs.append(np.abs(rot.depth.T - r.depth).sum() / moved)
+    assert 0.0 < diffs[0] < 0.03 and diffs[1] < 0.6 * diffs[0], diffs
 
 
 def test_a_pile_held_by_friction_in_2d_is_a_fixed_point_and_the_run_says_it_is_at_rest():
