@@ -110,7 +110,7 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
         h* = h - nu (u_n dh + h du_n),   u_n* = u_n - nu (u_n du_n + kappa g_z dh),   u_t* = u_t - nu u_n du_t,
 
     with the face states ``h* +- dh/2`` and so on; a cell whose advanced depth would be negative at either of its
-    faces keeps its plain MUSCL states (a dry front).  Sources are left to the source step.
+    faces keeps its limited states unadvanced (a dry front).  Sources are left to the source step.
     Returns ``(F_h, F_n, F_t, F_lambda, closed, s_max, held)``: ``closed`` is 1 where the face carries no mass
     (a wall or a held face; see :func:`solver.sources.no_penetration`) and ``held``
     one of ``NOT_HELD``, ``HELD_*``.

@@ -217,9 +217,9 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
 
 
 @njit(parallel=True, **_JIT)
-def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, turb, h_dry,
-           h_tol, h_film, sources, do_y, curvature, transverse, tracer, c_fac, j0, j1, i0, i1, stats, flux_x=True,
-           flux_y=True):
+def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, turb,
+           h_dry, h_tol, h_film, sources, do_y, curvature, transverse, tracer, c_fac, j0, j1, i0, i1, stats,
+           flux_x=True, flux_y=True):
     r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
     ``q_start`` is the state the whole step began from (``q0`` but in the second sweep of a split step): the
     statistics count a depth as changed against it, and the closing stage's speed limit takes its signal speed.

@@ -147,11 +147,12 @@ class SecondOrder(_Stepper):
     1/2 per direction, which the summed rate keeps.
 
     Split (``setup.split``): MUSCL-Hancock sweeps, one per direction (Toro 2009, sec. 14.4 and 16.3): the face
-    states are the minmod reconstruction advanced half a step by the 1-D equations along the sweep
+    states are the MC-limited reconstruction advanced half a step by the 1-D equations along the sweep
     (:func:`solver.faces.face_flux` with ``nu``), one flux pass and one update a sweep; in 2-D an x sweep and a y
     sweep, their order alternating from step to step (Strang 1968).  Each sweep is TVD up to a Courant number of 1
     in its own direction, so ``dt = cfl / max(rate_x, rate_y)``: about half the steps of the unsplit step on a
-    flow that moves along both axes, each with half its flux passes.  The faces held by the static Coulomb hold are
+    flow that moves along both axes, each about as dear (a Hancock pass over each direction's faces and a
+    first-order pass over one direction's, against Heun's two passes over both).  The faces held by the static Coulomb hold are
     decided for both directions from the state the step starts from (the second sweep's by a first-order flux pass
     of that state, :meth:`_split_rate`) and kept through the step, so a state at rest that friction holds stays a
     fixed point.  The first sweep's rate is estimated by the last step's second sweep, which ran in its direction; a
