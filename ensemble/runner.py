@@ -104,7 +104,7 @@ def warm_up(study: Study, values: dict, orders=(1,)) -> float:
     try:
         for order in orders:
             simulate(sc, material, num["t_end"], order=order, cfl=num["cfl"], pore_pressure=pp,
-                     split=num["split"] and order == 2, gauges=study.outputs.gauges)
+                     split=study.split_for(order), gauges=study.outputs.gauges)
     finally:
         numba.set_num_threads(threads)
     return time.perf_counter() - t0

@@ -192,6 +192,11 @@ class Study(_Strict):
                 num[k] = int(v) if k == "order" else float(v)
         return num
 
+    def split_for(self, order: int) -> bool:
+        """Whether a member of this ``order`` runs split steps: [numerics] split applies at second order only (a
+        sampled order of 1 runs the first-order row sweep, which is unsplit)."""
+        return bool(self.numerics.split) and int(order) == 2
+
 
 def _known_keys(d: dict, allowed: tuple, section: str) -> dict:
     bad = sorted(set(d) - set(allowed))

@@ -95,7 +95,7 @@ def run_member(study: Study, index: int, values: dict[str, float], member_hash: 
         t = scene.terrain
         threshold = study.outputs.threshold or 1e-3 * float(scene.depth.max())
         r = simulate(scene, material, num["t_end"], order=num["order"], cfl=num["cfl"], pore_pressure=pp,
-                     split=num["split"] and num["order"] == 2, gauges=study.outputs.gauges, deposit_threshold=threshold,
+                     split=study.split_for(num["order"]), gauges=study.outputs.gauges, deposit_threshold=threshold,
                      max_wall_time=num["wall_time_limit"], rest_ke_fraction=num["rest_ke_fraction"],
                      rest_duration=num["rest_duration"])
         if r.stop_reason == "wall_time":

@@ -69,6 +69,72 @@ def mc(a, b):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
+def limited(a, b, sharp):
+    """The limited slope of a cell from its two one-sided differences: MC if ``sharp``, else minmod."""
+    return mc(a, b) if sharp else minmod(a, b)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def hancock(h, un, ut, sh, su, sv, kg, nu):
+    """The cell's state advanced half a step by the primitive 1-D equations along the normal (``nu = dt / (2
+    dx)``, slopes ``sh, su, sv``),
+
+        h* = h - nu (u_n dh + h du_n),   u_n* = u_n - nu (u_n du_n + kappa g_z dh),   u_t* = u_t - nu u_n du_t,
+
+    or the cell's own state where ``h* - |dh|/2``, the lower of its two face depths, would be negative (a dry
+    front)."""
+    ph = h - nu * (un * sh + h * su)
+    if ph >= 0.5 * abs(sh):
+        return ph, un - nu * (un * su + kg * sh), ut - nu * un * sv
+    return h, un, ut
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def rest_hold(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist):
+    """The hold of a face between two cells at rest: ``HELD_BOTH`` where there is mass and friction holds it
+    (:func:`solver.riemann.face_is_held`), else ``NOT_HELD``."""
+    drive, resist = face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
+    return rest_hold_of(hL, hR, drive, resist)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def rest_hold_of(hL, hR, drive, resist):
+    """:func:`rest_hold` from the column balance ``(drive, resist)``."""
+    return HELD_BOTH if ((hL > 0.0) | (hR > 0.0)) & face_is_held(drive, resist) else NOT_HELD
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def one_side_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry):
+    """The hold of a face with one side at rest, from the mass flux ``fh`` the face would carry and the column
+    balance ``(drive, resist)`` of :func:`solver.riemann.face_balance`: the resting side is held where the flux
+    would drain it by less force than friction can resist, and a moving margin on dry bed where neither its
+    velocity nor its pressure and gravity carry it forward."""
+    # in select form (no short-circuit), so that the vector pass of solver.muscl can use it
+    right = (restR & (hR > h_dry) & (fh < 0.0) & (-drive <= resist)
+             | restR & (hR <= h_dry) & (fh > 0.0) & (unL <= 0.0) & (drive <= 0.0))
+    left = (restL & (hL > h_dry) & (fh > 0.0) & (drive <= resist)
+            | restL & (hL <= h_dry) & (fh < 0.0) & (unR >= 0.0) & (-drive <= 0.0))
+    return HELD_RIGHT if right else (HELD_LEFT if left else NOT_HELD)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def face_hold(hL, unL, utL, lamL, kgL, gnL, fricL, hR, unR, utR, lamR, kgR, gnR, fricR, dist, h_dry):
+    """The hold of a face between two fluid cells as the first-order step decides it from the cell states
+    (arguments as :func:`face_flux`; walls and edges are never held), without the face's flux where it is not
+    needed: a face between two moving cells is never held, and only one with a side at rest needs the HLLC mass
+    flux."""
+    restL = unL == 0.0 and utL == 0.0
+    restR = unR == 0.0 and utR == 0.0
+    if restL and restR:
+        return rest_hold(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
+    if not (restL or restR):
+        return NOT_HELD
+    fh = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)[0]
+    drive, resist = face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
+    return one_side_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
 def held_flux(kind, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     """Flux of a held face (``kind`` one of the ``HELD_*``): no mass crosses, and both sides feel the same normal
     stress, so that resting material leans on its neighbours (a pile on a slope steeper than phi_bed is held by
@@ -105,12 +171,9 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
     ``nu > 0`` (second order only): MUSCL-Hancock face states, each cell's reconstruction, limited by the
     monotonised central limiter (:func:`mc`, sharper than minmod and still no face depth below the smaller
     neighbour), advanced half a step by the primitive form of the 1-D equations along the normal
-    (``nu = dt / (2 dx)``),
-
-        h* = h - nu (u_n dh + h du_n),   u_n* = u_n - nu (u_n du_n + kappa g_z dh),   u_t* = u_t - nu u_n du_t,
-
-    with the face states ``h* +- dh/2`` and so on; a cell whose advanced depth would be negative at either of its
-    faces keeps its limited states unadvanced (a dry front).  Sources are left to the source step.
+    (:func:`hancock`, ``nu = dt / (2 dx)``), the face states being the advanced state ``+- dh/2`` and so on; a
+    cell whose advanced depth would be negative at either of its faces keeps its limited states unadvanced (a dry
+    front).  Sources are left to the source step.
     Returns ``(F_h, F_n, F_t, F_lambda, closed, s_max, held)``: ``closed`` is 1 where the face carries no mass
     (a wall or a held face; see :func:`solver.sources.no_penetration`) and ``held``
     one of ``NOT_HELD``, ``HELD_*``.
@@ -121,8 +184,7 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
         if reuse_held:
             hold = was_held
         elif restL and restR:
-            hold = HELD_BOTH if ((hL > 0.0 or hR > 0.0)
-                                 and face_is_held(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)) else NOT_HELD
+            hold = rest_hold(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
         else:
             hold = NOT_HELD
         if hold != NOT_HELD:
@@ -132,48 +194,28 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
             contact = hold != HELD_BOTH or (hL > h_dry and hR > h_dry)
             return fh, fn, ft, fl, 1.0 if contact else 0.0, s, hold
         if second:
+            sharp = nu > 0.0
             dh = hR - hL
             du = unR - unL
             dv = utR - utL
-            if nu > 0.0:
-                shL = mc(hL - hLL, dh)
-                suL = mc(unL - uLL, du)
-                svL = mc(utL - vLL, dv)
-                shR = mc(dh, hRR - hR)
-                suR = mc(du, uRR - unR)
-                svR = mc(dv, vRR - utR)
-            else:
-                shL = minmod(hL - hLL, dh)
-                suL = minmod(unL - uLL, du)
-                svL = minmod(utL - vLL, dv)
-                shR = minmod(dh, hRR - hR)
-                suR = minmod(du, uRR - unR)
-                svR = minmod(dv, vRR - utR)
+            shL = limited(hL - hLL, dh, sharp)
+            suL = limited(unL - uLL, du, sharp)
+            svL = limited(utL - vLL, dv, sharp)
+            shR = limited(dh, hRR - hR, sharp)
+            suR = limited(du, uRR - unR, sharp)
+            svR = limited(dv, vRR - utR, sharp)
             hLs, uLs, vLs = hL, unL, utL
             hRs, uRs, vRs = hR, unR, utR
-            if nu > 0.0:
-                ph = hL - nu * (unL * shL + hL * suL)
-                if ph >= 0.5 * abs(shL):
-                    hLs, uLs, vLs = ph, unL - nu * (unL * suL + kgL * shL), utL - nu * unL * svL
-                ph = hR - nu * (unR * shR + hR * suR)
-                if ph >= 0.5 * abs(shR):
-                    hRs, uRs, vRs = ph, unR - nu * (unR * suR + kgR * shR), utR - nu * unR * svR
+            if sharp:
+                hLs, uLs, vLs = hancock(hL, unL, utL, shL, suL, svL, kgL, nu)
+                hRs, uRs, vRs = hancock(hR, unR, utR, shR, suR, svR, kgR, nu)
             fh, fn, ft, fl, s = hllc(hLs + 0.5 * shL, uLs + 0.5 * suL, vLs + 0.5 * svL, lamL, kgL,
                                      hRs - 0.5 * shR, uRs - 0.5 * suR, vRs - 0.5 * svR, lamR, kgR, h_dry)
         else:
             fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
         if not reuse_held and restL != restR:
-            # one side at rest: hold it if the flux would drain it by less force than friction can resist
             drive, resist = face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
-            if restR and hR > h_dry and fh < 0.0 and -drive <= resist:
-                hold = HELD_RIGHT
-            elif restL and hL > h_dry and fh > 0.0 and drive <= resist:
-                hold = HELD_LEFT
-            # a moving margin on dry bed that neither its velocity nor its pressure and gravity carry forward
-            elif restR and hR <= h_dry and fh > 0.0 and unL <= 0.0 and drive <= 0.0:
-                hold = HELD_RIGHT
-            elif restL and hL <= h_dry and fh < 0.0 and unR >= 0.0 and -drive <= 0.0:
-                hold = HELD_LEFT
+            hold = one_side_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
             if hold != NOT_HELD:
                 fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
                 return fh, fn, ft, fl, 1.0, s, hold

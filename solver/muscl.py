@@ -32,21 +32,25 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .faces import face_flux
+from .faces import face_flux, face_hold, hancock, limited, one_side_hold, rest_hold_of
+from .riemann import face_balance, hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
                       turbulent_drag, wave_coefficient)
-from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FT, GX, GY, GZ, H, HL, HU, HV, INVA, LEN, MODE_ACTIVE,
-                    MODE_PASSIVE, MODE_SWITCHING, NFLUX, PBAND, PSIG, PSTRESS, PU, PV, ST_CHANGED, ST_CLIPPED, ST_HMIN,
-                    ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL)
+from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
+                    MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NOT_HELD, PBAND, PGX, PGY, PGZ, PH, PINVA, PKG,
+                    PLAM, PSIG, PSTRESS, PU, PV, PWALL, ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_IHI, ST_ILO, ST_KE,
+                    ST_MOVING, ST_MOVING_VOL)
+
+_u = np.uint64      # an unsigned index: numba then tests no negative index, which blocks vectorisation
 
 _JIT = dict(cache=True, error_model="numpy")
 
 
 @njit(parallel=True, **_JIT)
 def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg, vel, P,
-                      fx, fy, strain_k, dt_prev):
+                      fx, fy, strain_k, dt_prev, keep_k=False):
     """k_ap, ``kg = ((1 - lambda) k_ap + lambda) g_z`` and the velocity ``vel = (u, v)`` of every cell of the box
     (zero below the dry threshold), and the packed primitives ``P`` (u, v, effective stress, dead band) that the
     transverse shear of :func:`update` reads.
@@ -55,7 +59,8 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
     make every spreading front look compressive); its sign alone matters, outside the dead band of
     :func:`solver.sources.dead_band`.  With a mobilisation strain ``strain_k > 0`` k relaxes towards its target
     (:func:`solver.sources.mobilised_k`) over ``dt = dt_prev``, the last step (0 in a second Runge-Kutta stage,
-    which keeps the step's k).  A cell at rest has k = 1.
+    which keeps the step's k).  A cell at rest has k = 1.  ``keep_k``: velocities and ``P`` only, k and kg kept
+    as they are (a split step's second sweep keeps those of the step's start).
     """
     ny, nx = q.shape[1], q.shape[2]
     # velocities first (one division per cell), so that the divergence below divides nothing
@@ -74,6 +79,10 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
             P[j, PSTRESS, i] = effective_normal_stress(lam[j, i], aux[GZ, j, i], h)
             P[j, PBAND, i] = dead_band(u, v, aux[GZ, j, i], h)
             P[j, PSIG, i] = signal_speed(u, v, aux[GZ, j, i], h if wet else 0.0, max(1.0, k_pass))
+            P[j, PH, i] = h
+            P[j, PLAM, i] = lam[j, i]
+    if keep_k:
+        return
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         for ii in range(i1 - i0):
@@ -106,6 +115,28 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
                     k = mobilised_k(k, kap[j, i], rate, dt_prev, strain_k)
             kap[j, i] = k
             kg[j, i] = wave_coefficient(k, lam[j, i], aux[GZ, j, i])
+            P[j, PKG, i] = kg[j, i]
+
+
+@njit(inline="always", **_JIT)
+def _cell(q, vel, kg, lam, aux, tanphi, n, g, j, i):
+    """What a face reads of the fluid cell (j, i): ``(h, u_n, u_t, lambda, kg, g_n, (1 - lambda) tan(phi_bed)
+    g_z)``, ``n`` the index of the normal velocity in ``vel`` and ``g`` that of the gravity along the normal in
+    ``aux``."""
+    lm = lam[j, i]
+    return (q[H, j, i], vel[n, j, i], vel[1 - n, j, i], lm, kg[j, i], aux[g, j, i],
+            (1.0 - lm) * tanphi * aux[GZ, j, i])
+
+
+@njit(inline="always", **_JIT)
+def _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, dist):
+    """The hold of the face between cells (jL, iL) and (jR, iR) as :func:`solver.faces.face_hold` decides it;
+    arguments as :func:`_face`."""
+    if not (inL and inR):
+        return NOT_HELD
+    hL, unL, utL, lamL, kgL, gnL, fricL = _cell(q, vel, kg, lam, aux, tanphi, n, g, jL, iL)
+    hR, unR, utR, lamR, kgR, gnR, fricR = _cell(q, vel, kg, lam, aux, tanphi, n, g, jR, iR)
+    return face_hold(hL, unL, utL, lamL, kgL, gnL, fricL, hR, unR, utR, lamR, kgR, gnR, fricR, dist, h_dry)
 
 
 @njit(inline="always", **_JIT)
@@ -121,14 +152,10 @@ def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, o
     hR = unR = utR = lamR = kgR = gnR = fricR = 0.0
     w = 0.0
     if inL:
-        hL, unL, utL = q[H, jL, iL], vel[n, jL, iL], vel[1 - n, jL, iL]
-        lamL, kgL, gnL = lam[jL, iL], kg[jL, iL], aux[g, jL, iL]
-        fricL = (1.0 - lamL) * tanphi * aux[GZ, jL, iL]
+        hL, unL, utL, lamL, kgL, gnL, fricL = _cell(q, vel, kg, lam, aux, tanphi, n, g, jL, iL)
         w = aux[INVA, jL, iL]
     if inR:
-        hR, unR, utR = q[H, jR, iR], vel[n, jR, iR], vel[1 - n, jR, iR]
-        lamR, kgR, gnR = lam[jR, iR], kg[jR, iR], aux[g, jR, iR]
-        fricR = (1.0 - lamR) * tanphi * aux[GZ, jR, iR]
+        hR, unR, utR, lamR, kgR, gnR, fricR = _cell(q, vel, kg, lam, aux, tanphi, n, g, jR, iR)
         w = max(w, aux[INVA, jR, iR])
     w *= length
     hLL, uLL, vLL, hRR, uRR, vRR = hL, unL, utL, hR, unR, utR
@@ -154,17 +181,102 @@ def _put(Y, k, fh, fn, ft, fl, fc):
     Y[FC, k] = fc
 
 
+@njit(inline="always", **_JIT)
+def _vector_face(PLL, iLL, PL, iL, PR, iR, PRR, iRR, un, ut, gn, length, dist, tanphi, h_dry, half_dt, decide,
+                 was_held):
+    """The flux through the face between cell ``iL`` of the packed row ``PL`` and cell ``iR`` of ``PR`` (their
+    outer neighbours ``iLL`` of ``PLL``, ``iRR`` of ``PRR``; ``un``/``ut``/``gn`` the rows of the normal and
+    tangential velocity and of the gravity along the normal), in select form for the vector pass: MUSCL face
+    states (MC and :func:`solver.faces.hancock` if ``half_dt > 0``, minmod if 0), :func:`solver.riemann.hllc_select`
+    and the hold that :func:`solver.faces.face_flux` would decide (``decide``) or ``was_held``.  Returns
+    ``(F_h, F_n, F_t, F_lambda, |S| L/A, hold, ordinary)``: a face that is not ``ordinary`` (a wall, or held) is
+    left to the scalar pass."""
+    inL = PL[PWALL, iL] == 0.0
+    inR = PR[PWALL, iR] == 0.0
+    outL = PLL[PWALL, iLL] == 0.0
+    outR = PRR[PWALL, iRR] == 0.0
+    hL, unL, utL = PL[PH, iL], PL[un, iL], PL[ut, iL]
+    hR, unR, utR = PR[PH, iR], PR[un, iR], PR[ut, iR]
+    hLL = PLL[PH, iLL] if outL else hL
+    uLL = PLL[un, iLL] if outL else unL
+    vLL = PLL[ut, iLL] if outL else utL
+    hRR = PRR[PH, iRR] if outR else hR
+    uRR = PRR[un, iRR] if outR else unR
+    vRR = PRR[ut, iRR] if outR else utR
+    kgL, lamL = PL[PKG, iL], PL[PLAM, iL]
+    kgR, lamR = PR[PKG, iR], PR[PLAM, iR]
+    sharp = half_dt > 0.0
+    dh = hR - hL
+    du = unR - unL
+    dv = utR - utL
+    shL = limited(hL - hLL, dh, sharp)
+    suL = limited(unL - uLL, du, sharp)
+    svL = limited(utL - vLL, dv, sharp)
+    shR = limited(dh, hRR - hR, sharp)
+    suR = limited(du, uRR - unR, sharp)
+    svR = limited(dv, vRR - utR, sharp)
+    nu = half_dt / dist if sharp else 0.0
+    hLs, uLs, vLs = hancock(hL, unL, utL, shL, suL, svL, kgL, nu)
+    hRs, uRs, vRs = hancock(hR, unR, utR, shR, suR, svR, kgR, nu)
+    hLf = hLs + 0.5 * shL
+    hRf = hRs - 0.5 * shR
+    hwL = hLf if hLf > h_dry else 0.0
+    hwR = hRf if hRf > h_dry else 0.0
+    fh, fn, ft, fl, spd = hllc_select(
+        hLf, uLs + 0.5 * suL, vLs + 0.5 * svL, lamL, kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL,
+        1.0 / (hwL if hwL > 0.0 else 1.0),
+        hRf, uRs - 0.5 * suR, vRs - 0.5 * svR, lamR, kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR,
+        1.0 / (hwR if hwR > 0.0 else 1.0), h_dry)
+    restL = (unL == 0.0) & (utL == 0.0)
+    restR = (unR == 0.0) & (utR == 0.0)
+    drive, resist = face_balance(hL, kgL, PL[gn, iL], (1.0 - lamL) * tanphi * PL[PGZ, iL],
+                                 hR, kgR, PR[gn, iR], (1.0 - lamR) * tanphi * PR[PGZ, iR], dist)
+    both = rest_hold_of(hL, hR, drive, resist)
+    one = one_side_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
+    decided = both if (restL & restR) else (one if restL != restR else NOT_HELD)
+    hold = decided if decide else was_held
+    w = length * max(PL[PINVA, iL], PR[PINVA, iR])
+    return fh, fn, ft, fl, spd * w, hold, inL & inR & (hold == NOT_HELD)
+
+
 @njit(parallel=True, **_JIT)
 def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, reuse_held, j0, j1, i0, i1,
-             held, F, rowmax, half_dt=0.0):
+             held, F, rowmax, half_dt, P):
     """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f); ``half_dt``
-    as :func:`_face` (0: MUSCL)."""
+    as :func:`_face` (0: MUSCL).  Second order (``half_dt >= 0``) runs in two passes a row: a vector pass
+    (:func:`_vector_face`, reading the packed rows ``P``) over the faces with two grid cells on either side, then
+    :func:`_face` over the faces it left (walls, edges, held faces) and the rest; first order is the scalar pass
+    alone."""
     nx = q.shape[2]
+    vector = half_dt >= 0.0
+    lo = max(i0, 2)
+    m = min(i1, nx - 2) + 1 - lo if vector else 0
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
+        Pj = P[j]
+        Fj = F[j]
+        Hj = held[j]
+        Lj = fx[LEN, j]
+        Dj = fx[DIST, j]
+        for ff in range(max(m, 0)):
+            f = _u(lo + ff)
+            fh, fn, ft, fl, sw, hold, ordinary = _vector_face(
+                Pj, f - _u(2), Pj, f - _u(1), Pj, f, Pj, f + _u(1), PU, PV, PGX, Lj[f], Dj[f], tanphi, h_dry,
+                half_dt, not reuse_held, Hj[f])
+            Fj[FH, f] = fh
+            Fj[FN, f] = fn
+            Fj[FT, f] = ft
+            Fj[FL, f] = fl
+            Fj[FC, f] = 0.0
+            Fj[FS, f] = sw
+            Fj[FX, f] = 0.0 if ordinary else 1.0
+            Hj[f] = np.uint8(hold)
         smax = 0.0
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
+            if f >= lo and f < lo + m and Fj[FX, f] == 0.0:
+                smax = max(smax, Fj[FS, f])
+                continue
             iL = f - 1
             iR = f
             inL = iL >= 0 and wall[j, iL] == 0
@@ -186,19 +298,46 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
 
 @njit(parallel=True, **_JIT)
 def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, reuse_held, j0, j1, i0, i1,
-             held, G, rowmax, half_dt=0.0):
+             held, G, rowmax, half_dt, P):
     """Fluxes through y faces f = j0 .. j1 of columns i0 .. i1-1 (face f lies between rows f-1 and f).
 
-    The normal component is v (``HV``) and the tangential one u (``HU``); otherwise as :func:`x_fluxes`.
+    The normal component is v (``HV``) and the tangential one u (``HU``); a row of faces with two grid rows on
+    either side has the vector pass of :func:`x_fluxes` at second order; otherwise as :func:`x_fluxes`.
     """
     ny = q.shape[1]
     for ff in prange(j1 + 1 - j0):
         f = np.int64(j0 + ff)
         jL = f - 1
         jR = f
+        Gf = G[f]
+        vector = half_dt >= 0.0 and f >= 2 and f <= ny - 2
+        if vector:
+            PLL = P[f - 2]
+            PL = P[f - 1]
+            PR = P[f]
+            PRR = P[f + 1]
+            Hf = held[f]
+            Lf = fy[LEN, f]
+            Df = fy[DIST, f]
+            for ii in range(i1 - i0):
+                i = _u(i0 + ii)
+                fh, fn, ft, fl, sw, hold, ordinary = _vector_face(
+                    PLL, i, PL, i, PR, i, PRR, i, PV, PU, PGY, Lf[i], Df[i], tanphi, h_dry, half_dt,
+                    not reuse_held, Hf[i])
+                Gf[FH, i] = fh
+                Gf[FN, i] = fn
+                Gf[FT, i] = ft
+                Gf[FL, i] = fl
+                Gf[FC, i] = 0.0
+                Gf[FS, i] = sw
+                Gf[FX, i] = 0.0 if ordinary else 1.0
+                Hf[i] = np.uint8(hold)
         smax = 0.0
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
+            if vector and Gf[FX, i] == 0.0:
+                smax = max(smax, Gf[FS, i])
+                continue
             inL = jL >= 0 and wall[jL, i] == 0
             inR = jR < ny and wall[jR, i] == 0
             if not inL and not inR:
@@ -214,6 +353,31 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
             _put(G[f], i, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
         rowmax[f] = smax
+
+
+@njit(parallel=True, **_JIT)
+def x_holds(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, j0, j1, i0, i1, held):
+    """The holds of the x faces f = i0 .. i1 of rows j0 .. j1-1 as the first-order step decides them from ``q``
+    (its coefficients in place), without their fluxes: those a split step's second sweep keeps."""
+    nx = q.shape[2]
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        for ff in range(i1 + 1 - i0):
+            f = np.int64(i0 + ff)
+            held[j, f] = _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, f >= 1 and wall[j, f - 1] == 0,
+                                    j, f - 1, f < nx and wall[j, f] == 0, j, f, fx[DIST, j, f])
+
+
+@njit(parallel=True, **_JIT)
+def y_holds(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, j0, j1, i0, i1, held):
+    """The holds of the y faces f = j0 .. j1 of columns i0 .. i1-1, as :func:`x_holds`."""
+    ny = q.shape[1]
+    for ff in prange(j1 + 1 - j0):
+        f = np.int64(j0 + ff)
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            held[f, i] = _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, f >= 1 and wall[f - 1, i] == 0,
+                                    f - 1, i, f < ny and wall[f, i] == 0, f, i, fy[DIST, f, i])
 
 
 @njit(parallel=True, **_JIT)

@@ -158,15 +158,14 @@ def face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def face_is_held(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist):
+def face_is_held(drive, resist):
     """A face between two cells at rest is held, and carries no mass, if the drive of :func:`face_balance` in
     either direction does not exceed the resistance, and there is a resistance: without friction (phi_bed = 0 or
     lambda = 1) a face is never held between resting cells.  There is nothing to hold there (between equal
     states at rest HLLC carries no mass either), and a held face is a rigid contact for the whole step, which took
     the momentum of every cell a wave entered within the step: on the frictionless circular dam break that was
     most of the second-order error at a Courant number of 0.8 (docs/benchmarks.md)."""
-    drive, resist = face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
-    return abs(drive) <= resist and resist > 0.0
+    return (abs(drive) <= resist) & (resist > 0.0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

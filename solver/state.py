@@ -36,6 +36,9 @@ transverse-shear source:
     PSTRESS   (1 - lambda) g_z h, the effective basal normal stress per unit density
     PBAND     dead band of velocity differences (solver.sources.dead_band)
     PSIG      |v| + 2c, the cell's dry-front speed (solver.sources.signal_speed), for the speed limit
+and, for the vector pass over faces (solver.muscl.x_fluxes), everything a face reads of a cell, so that its loop
+reads one array: the depth ``PH``, ``PKG`` (kappa g_z), ``PLAM`` (lambda), and the static ``PWALL`` (1 on a
+wall), ``PINVA``, ``PGX``, ``PGY``, ``PGZ`` (copies of the terrain's, written once per run).
 """
 
 H, HU, HV, HL = 0, 1, 2, 3
@@ -50,8 +53,8 @@ NFACE = 2
 FH, FN, FT, FL, FC, FS, FX = 0, 1, 2, 3, 4, 5, 6
 NFLUX = 7
 
-PU, PV, PSTRESS, PBAND, PSIG = 0, 1, 2, 3, 4
-NPRIM = 5
+PU, PV, PSTRESS, PBAND, PSIG, PH, PKG, PLAM, PWALL, PINVA, PGX, PGY, PGZ = range(13)
+NPRIM = 13
 
 # How a face is held by static friction (solver.faces): not at all, between two resting cells, or with only the
 # left / right cell at rest (the moving side meets a wall)

@@ -30,10 +30,11 @@ import numba
 import numpy as np
 
 from .box import copy_box
-from .muscl import cell_coefficients, update, x_fluxes, y_fluxes
+from .muscl import cell_coefficients, update, x_fluxes, x_holds, y_fluxes, y_holds
 from .plan import Setup, State
 from .row_sweep import n_strips, pack_static, step_rows
-from .state import FH, GX, GY, GZ, LEN, NFLUX, NPRIM, NSTAT, ST_HMIN, ST_OUT, ST_RATE_X
+from .state import (FH, GX, GY, GZ, INVA, LEN, NFLUX, NPRIM, NSTAT, PGX, PGY, PGZ, PINVA, PWALL, ST_HMIN, ST_OUT,
+                    ST_RATE_X)
 
 CFL_MAX = 1.0   # a first-order step whose own Courant number came out above this is redone
 MAX_HALVINGS = 40
@@ -151,12 +152,13 @@ class SecondOrder(_Stepper):
     (:func:`solver.faces.face_flux` with ``nu``), one flux pass and one update a sweep; in 2-D an x sweep and a y
     sweep, their order alternating from step to step (Strang 1968).  Each sweep is TVD up to a Courant number of 1
     in its own direction, so ``dt = cfl / max(rate_x, rate_y)``: about half the steps of the unsplit step on a
-    flow that moves along both axes, each about as dear (a Hancock pass over each direction's faces and a
-    first-order pass over one direction's, against Heun's two passes over both).  The faces held by the static Coulomb hold are
-    decided for both directions from the state the step starts from (the second sweep's by a first-order flux pass
-    of that state, :meth:`_split_rate`) and kept through the step, so a state at rest that friction holds stays a
-    fixed point.  The first sweep's rate is estimated by the last step's second sweep, which ran in its direction; a
-    step whose sweeps came out above ``CFL_MAX`` is redone at ``cfl`` over the larger rate.
+    flow that moves along both axes, each cheaper (a Hancock pass over each direction's faces, against Heun's two
+    passes over both).  k and kg are decided once, from the state the step starts from, and kept by both sweeps,
+    so that x and y see the same lateral stress.  The faces held by the static Coulomb hold are decided for both
+    directions from that state too (the second sweep's by :meth:`_holds`, which computes no flux) and kept
+    through the step, so a state at rest that friction holds stays a fixed point.  Each direction's rate is
+    estimated by the last sweep that ran in it; a step whose sweeps came out above ``CFL_MAX`` is redone at
+    ``cfl`` over the larger rate.
     """
 
     stages = 2
@@ -168,12 +170,17 @@ class SecondOrder(_Stepper):
         if self.split:
             self.stages = 1     # a split step takes each cell through one update of the scheme, as first order does
         self.x_first = True
-        self.rate_next = None           # split: the estimated rate of the next step's first sweep
-        self.last_sweep_rate = 0.0
+        self.sweep_rate = None          # split: the rates of the last x and y sweeps, which estimate the next step's
         self.qs = state.q.copy()
         self.q1 = state.q.copy() if self.split and setup.do_y else None
         self.vel = np.zeros((2, ny, nx))
         self.P = np.zeros((ny, NPRIM, nx))
+        # the static rows of the packed cells, which the vector pass over faces reads beside the stage's own
+        self.P[:, PWALL, :] = setup.wall != 0
+        self.P[:, PINVA, :] = setup.aux[INVA]
+        self.P[:, PGX, :] = setup.aux[GX]
+        self.P[:, PGY, :] = setup.aux[GY]
+        self.P[:, PGZ, :] = setup.aux[GZ]
         self.kg = np.zeros((ny, nx))
         self.F = np.zeros((ny, NFLUX, nx + 1))
         self.G = np.zeros((ny + 1, NFLUX, nx))
@@ -191,19 +198,35 @@ class SecondOrder(_Stepper):
         s, p = self.setup, self
         j0, j1, i0, i1 = box
         if coefficients:
-            cell_coefficients(q, s.aux, s.wall, self.state.lam, s.k_act, s.k_pass, s.mode, s.h_dry, j0, j1, i0, i1,
-                              self.state.kap, p.kg, p.vel, p.P, s.fx, s.fy, s.k_strain,
-                              self.state.dt_prev if relax_k and not reuse_held else 0.0)
+            self.coefficients(q, box, self.state.dt_prev if relax_k and not reuse_held else 0.0)
         rx = ry = 0.0
         if x:
             x_fluxes(q, p.vel, p.kg, self.state.lam, s.aux, s.fx, s.wall, s.tanphi, s.h_dry, s.open_x[0],
-                     s.open_x[1], reuse_held, j0, j1, i0, i1, p.held_x, p.F, p.rate_x, half_dt)
+                     s.open_x[1], reuse_held, j0, j1, i0, i1, p.held_x, p.F, p.rate_x, half_dt, p.P)
             rx = float(p.rate_x[j0:j1].max())
         if y and s.do_y:
             y_fluxes(q, p.vel, p.kg, self.state.lam, s.aux, s.fy, s.wall, s.tanphi, s.h_dry, s.open_y[0],
-                     s.open_y[1], reuse_held, j0, j1, i0, i1, p.held_y, p.G, p.rate_y, half_dt)
+                     s.open_y[1], reuse_held, j0, j1, i0, i1, p.held_y, p.G, p.rate_y, half_dt, p.P)
             ry = float(p.rate_y[j0:j1 + 1].max())
         return rx, ry
+
+    def coefficients(self, q: np.ndarray, box, dt_prev: float = 0.0, keep_k: bool = False) -> None:
+        """Velocities, k, kg and the packed primitives of ``q`` (:func:`solver.muscl.cell_coefficients`; k relaxes
+        with strain over ``dt_prev``; ``keep_k``: velocities and primitives only)."""
+        s, p = self.setup, self
+        j0, j1, i0, i1 = box
+        cell_coefficients(q, s.aux, s.wall, self.state.lam, s.k_act, s.k_pass, s.mode, s.h_dry, j0, j1, i0, i1,
+                          self.state.kap, p.kg, p.vel, p.P, s.fx, s.fy, s.k_strain, dt_prev, keep_k)
+
+    def _holds(self, q: np.ndarray, box, x: bool) -> None:
+        """The holds of the x faces (``x``) or the y faces of ``q``, its coefficients in place, as the first-order
+        step decides them (:func:`solver.muscl.x_holds`), without their fluxes."""
+        s, p = self.setup, self
+        j0, j1, i0, i1 = box
+        if x:
+            x_holds(q, p.vel, p.kg, self.state.lam, s.aux, s.fx, s.wall, s.tanphi, s.h_dry, j0, j1, i0, i1, p.held_x)
+        else:
+            y_holds(q, p.vel, p.kg, self.state.lam, s.aux, s.fy, s.wall, s.tanphi, s.h_dry, j0, j1, i0, i1, p.held_y)
 
     def _edge_outflow(self, box, x: bool = True, y: bool = True) -> float:
         """Volume flux (m^3/s) leaving through open domain edges, from the fluxes now in F (if ``x``) and G (if
@@ -250,10 +273,13 @@ class SecondOrder(_Stepper):
     def _sweep(self, q0, qn, dt: float, box, x: bool, sources: bool, coefficients: bool = True,
                decide: bool = False):
         """One MUSCL-Hancock sweep of length dt from ``q0`` into ``qn`` along x (``x``) or y: ``coefficients``
-        False where those of q0 are in place, ``decide`` to decide its faces' holds (else keep them); returns
-        ``(outflow volume, positivity ok, rate of its faces)``."""
-        rate = max(self.fluxes(q0, box, reuse_held=not decide, relax_k=False, x=x, y=not x, half_dt=0.5 * dt,
-                               coefficients=coefficients))
+        False where the velocities of q0 are in place (k and kg are the step's in any case), ``decide`` to decide
+        its faces' holds (else keep them); returns ``(outflow volume, positivity ok, rate of its faces)``."""
+        if coefficients:
+            self.coefficients(q0, box, keep_k=True)
+        rate = max(self.fluxes(q0, box, reuse_held=not decide, x=x, y=not x, half_dt=0.5 * dt,
+                               coefficients=False))
+        self.sweep_rate[0 if x else 1] = rate
         if self.keep_mass_flux:
             self._keep_mass_flux(box, 0.0, x, not x, whole=True)
         out = dt * self._edge_outflow(box, x, not x)
@@ -262,9 +288,9 @@ class SecondOrder(_Stepper):
     def advance(self, box, dt: float, fluxes_known: bool = False):
         """One step of length dt from the state into :attr:`qn`; returns ``(outflow volume, positivity ok,
         rate)``.  Unsplit: the rate of the state (nan if ``fluxes_known``: :meth:`fluxes` of the state has just
-        run, k already moved).  Split: the larger rate of the sweeps' faces (the last sweep's in
-        :attr:`last_sweep_rate`); ``fluxes_known``: the state's coefficients are in place and the first sweep
-        decides its holds (the first try of a step)."""
+        run, k already moved).  Split: the larger rate of the sweeps' faces (each direction's in
+        :attr:`sweep_rate`); ``fluxes_known``: the state's coefficients are in place and the first sweep decides
+        its holds (the first try of a step)."""
         q = self.state.q
         if not self.split:
             rate = math.nan
@@ -274,15 +300,12 @@ class SecondOrder(_Stepper):
             return out, ok, rate
         first = fluxes_known
         if not self.setup.do_y:
-            out, ok, rate = self._sweep(q, self.qn, dt, box, True, True, not first, first)
-            self.last_sweep_rate = rate
-            return out, ok, rate
+            return self._sweep(q, self.qn, dt, box, True, True, not first, first)
         x1 = self.x_first
         out1, ok, rate1 = self._sweep(q, self.q1, dt, box, x1, False, not first, first)
         if not ok:
             return 0.0, False, rate1
         out2, ok, rate2 = self._sweep(self.q1, self.qn, dt, box, not x1, True)
-        self.last_sweep_rate = rate2
         return out1 + out2, ok, max(rate1, rate2)
 
     def _keep_mass_flux(self, box, stage: float, x: bool = True, y: bool = True, whole: bool = False) -> None:
@@ -328,24 +351,23 @@ class SecondOrder(_Stepper):
             raise FloatingPointError(f"depth stayed negative after {MAX_HALVINGS} halvings of the time step")
         if self.split:
             self.x_first = not self.x_first
-            self.rate_next = self.last_sweep_rate      # the next step's first sweep runs in this one's last direction
         self.accept(box, dt)
         return dt, out
 
     def _split_rate(self, box) -> float:
-        """The state's coefficients (k relaxed over the last step) and the rate a split step starts from.  The
-        second sweep's faces are held or not as the state at the step's start decides, so its direction's
-        first-order fluxes of the state run here, with its rate; the first sweep decides its own holds on the same
-        state, and its rate is estimated by the last step's second sweep, which ran in its direction (the first
-        step runs both directions here)."""
+        """The state's coefficients (k relaxed over the last step, kept through the step by both sweeps) and the
+        rate a split step starts from.  The second sweep's faces are held or not as the state at the step's start
+        decides (:meth:`_holds`); the first sweep decides its own on the same state.  The rate of each direction
+        is estimated by the last sweep that ran in it (a step that comes out above ``CFL_MAX`` is redone); the
+        first step takes both from first-order fluxes of the state, which also decide both directions' holds."""
         q = self.state.q
-        if self.rate_next is None:
+        if self.sweep_rate is None:
+            self.sweep_rate = [0.0, 0.0]
             return max(self.fluxes(q, box, half_dt=-1.0))
-        if not self.setup.do_y:
-            self.fluxes(q, box, x=False, y=False)
-            return self.rate_next
-        x1 = self.x_first
-        return max(max(self.fluxes(q, box, x=not x1, y=x1, half_dt=-1.0)), self.rate_next)
+        self.coefficients(q, box, self.state.dt_prev)
+        if self.setup.do_y:
+            self._holds(q, box, not self.x_first)
+        return max(self.sweep_rate)
 
 
 def make_stepper(setup: Setup, state: State, cfl: float = 0.8, keep_mass_flux: bool = False):

@@ -12,17 +12,22 @@ import pytest
 from solver import Material, Scene, Terrain, simulate
 
 
-def _dam_break(n, outside):
+def _dam_break(n, outside, order=1, split=False):
     t = Terrain.from_dem(np.zeros((n, n)), dx=2.0 / n, x0=-1.0 + 1.0 / n, y0=-1.0 + 1.0 / n)
     X, Y = np.meshgrid(t.x, t.y)
     h0 = np.where(X ** 2 + Y ** 2 < 0.09, 1.0, outside)
     water = Material(phi_bed=0.0, phi_int=1.0, lambda0=1.0, earth_pressure="isotropic")
-    return simulate(Scene(t, h0), water, t_end=0.15, stop_at_rest=False), np.hypot(X, Y)
+    return (simulate(Scene(t, h0), water, t_end=0.15, stop_at_rest=False, order=order, split=split),
+            np.hypot(X, Y))
 
 
-def test_dry_bed_takes_no_more_steps_than_a_nearly_dry_one():
-    dry, r = _dam_break(100, 0.0)
-    damp, _ = _dam_break(100, 1e-3)
+@pytest.mark.parametrize("order, split", [(1, False), (2, True)])
+def test_dry_bed_takes_no_more_steps_than_a_nearly_dry_one(order, split):
+    """Both steppers estimate a step's rate before they know it (first order from the last step's state, the
+    split step each direction from the last sweep along it) and redo a step that came out above CFL_MAX: on an
+    accelerating dry front that happens in few steps."""
+    dry, r = _dam_break(100, 0.0, order, split)
+    damp, _ = _dam_break(100, 1e-3, order, split)
     assert dry.time == damp.time == 0.15
     assert dry.steps <= 1.2 * damp.steps
     assert dry.cfl_retries <= 0.05 * dry.steps and dry.positivity_retries == 0
