@@ -63,11 +63,13 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
     as they are (a split step's second sweep keeps those of the step's start).
     """
     ny, nx = q.shape[1], q.shape[2]
-    # velocities first (one division per cell), so that the divergence below divides nothing
-    for jj in prange(j1 - j0):
-        j = np.int64(j0 + jj)
-        for ii in range(i1 - i0):
-            i = np.int64(i0 + ii)
+    # velocities first (one division per cell), so that the divergence below divides nothing; over the box and two
+    # cells beyond it, which the faces at its edges read (those are dry, and must read as dry)
+    ja, jb, ia, ib = max(j0 - 2, 0), min(j1 + 2, ny), max(i0 - 2, 0), min(i1 + 2, nx)
+    for jj in prange(jb - ja):
+        j = np.int64(ja + jj)
+        for ii in range(ib - ia):
+            i = np.int64(ia + ii)
             h = q[H, j, i]
             wet = h > h_dry
             u = q[HU, j, i] / h if wet else 0.0
@@ -83,39 +85,61 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
             P[j, PLAM, i] = lam[j, i]
     if keep_k:
         return
+    kfix = k_act if mode == MODE_ACTIVE else (k_pass if mode == MODE_PASSIVE else 1.0)
+    switching = mode == MODE_SWITCHING
+    lo = max(i0, 1)
+    m = max(min(i1, nx - 1) - lo, 0)
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
-        for ii in range(i1 - i0):
-            i = np.int64(i0 + ii)
-            h = q[H, j, i]
-            u = vel[0, j, i]
-            v = vel[1, j, i]
-            k = 1.0
-            if mode == MODE_ACTIVE:
-                k = k_act
-            elif mode == MODE_PASSIVE:
-                k = k_pass
-            elif mode == MODE_SWITCHING and h > h_dry and (u != 0.0 or v != 0.0 or strain_k > 0.0):
-                ue = u
-                uw = u
-                vn = v
-                vs = v
-                if i + 1 < nx and wall[j, i + 1] == 0 and q[H, j, i + 1] > h_dry:
-                    ue = vel[0, j, i + 1]
-                if i >= 1 and wall[j, i - 1] == 0 and q[H, j, i - 1] > h_dry:
-                    uw = vel[0, j, i - 1]
-                if j + 1 < ny and wall[j + 1, i] == 0 and q[H, j + 1, i] > h_dry:
-                    vn = vel[1, j + 1, i]
-                if j >= 1 and wall[j - 1, i] == 0 and q[H, j - 1, i] > h_dry:
-                    vs = vel[1, j - 1, i]
-                k = lateral_stress_k((ue - uw) + (vn - vs), P[j, PBAND, i], k_act, k_pass)
-                if strain_k > 0.0:
-                    rate = abs((ue - uw) / (fx[DIST, j, i] + fx[DIST, j, i + 1])
-                               + (vn - vs) / (fy[DIST, j, i] + fy[DIST, j + 1, i]))
-                    k = mobilised_k(k, kap[j, i], rate, dt_prev, strain_k)
+        Pj = P[j]
+        PS = P[j - 1] if j >= 1 else Pj
+        PN = P[j + 1] if j + 1 < ny else Pj
+        hasS = j >= 1
+        hasN = j + 1 < ny
+        # the interior columns in one loop without index tests, the edge columns after it
+        for ii in range(m):
+            i = _u(lo + ii)
+            k = _cell_k(Pj, PS, PN, i - _u(1), i, i + _u(1), True, True, hasS, hasN, kap[j, i], fx[DIST, j, i],
+                        fx[DIST, j, i + 1], fy[DIST, j, i], fy[DIST, j + 1, i], h_dry, k_act, k_pass, kfix, switching,
+                        strain_k, dt_prev)
             kap[j, i] = k
-            kg[j, i] = wave_coefficient(k, lam[j, i], aux[GZ, j, i])
-            P[j, PKG, i] = kg[j, i]
+            kg[j, i] = wave_coefficient(k, Pj[PLAM, i], Pj[PGZ, i])
+            Pj[PKG, i] = kg[j, i]
+        for i in (i0, i1 - 1):
+            if i >= lo and i < lo + m:
+                continue
+            k = _cell_k(Pj, PS, PN, max(i - 1, 0), i, min(i + 1, nx - 1), i >= 1, i + 1 < nx, hasS, hasN,
+                        kap[j, i], fx[DIST, j, i], fx[DIST, j, i + 1], fy[DIST, j, i], fy[DIST, j + 1, i], h_dry,
+                        k_act, k_pass, kfix, switching, strain_k, dt_prev)
+            kap[j, i] = k
+            kg[j, i] = wave_coefficient(k, Pj[PLAM, i], Pj[PGZ, i])
+            Pj[PKG, i] = kg[j, i]
+
+
+@njit(inline="always", **_JIT)
+def _wet_neighbour(Pn, i, has, comp, own, h_dry):
+    """Component ``comp`` of the packed cell ``Pn[:, i]`` if it exists (``has``), is fluid and wet, else ``own``."""
+    return Pn[comp, i] if has & (Pn[PWALL, i] == 0.0) & (Pn[PH, i] > h_dry) else own
+
+
+@njit(inline="always", **_JIT)
+def _cell_k(Pj, PS, PN, iw, i, ie, hasW, hasE, hasS, hasN, k_prev, dw, de, ds, dn, h_dry, k_act, k_pass, kfix,
+            switching, strain_k, dt_prev):
+    """k_ap of cell i of the packed row ``Pj`` (its rows below and above ``PS``/``PN``, its columns ``iw``/``ie``
+    beside it; ``has*``: those neighbours exist; ``d*``: the distances across its four faces), in select form:
+    the fixed k of the mode, or with switching k the sign of the divergence of the wet neighbours' velocities
+    (:func:`cell_coefficients`)."""
+    h = Pj[PH, i]
+    u = Pj[PU, i]
+    v = Pj[PV, i]
+    ue = _wet_neighbour(Pj, ie, hasE, PU, u, h_dry)
+    uw = _wet_neighbour(Pj, iw, hasW, PU, u, h_dry)
+    vn = _wet_neighbour(PN, i, hasN, PV, v, h_dry)
+    vs = _wet_neighbour(PS, i, hasS, PV, v, h_dry)
+    k = lateral_stress_k((ue - uw) + (vn - vs), Pj[PBAND, i], k_act, k_pass)
+    if strain_k > 0.0:
+        k = mobilised_k(k, k_prev, abs((ue - uw) / (dw + de) + (vn - vs) / (ds + dn)), dt_prev, strain_k)
+    return k if switching & (h > h_dry) & ((u != 0.0) | (v != 0.0) | (strain_k > 0.0)) else kfix
 
 
 @njit(inline="always", **_JIT)
