@@ -39,9 +39,9 @@ from .sources import (basal_coulomb, centripetal_load, dead_band, effective_norm
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
                       turbulent_drag, wave_coefficient)
 from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
-                    MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NOT_HELD, PBAND, PGX, PGY, PGZ, PH, PINVA, PKG,
-                    PLAM, PSIG, PSTRESS, PU, PV, PWALL, ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_IHI, ST_ILO, ST_KE,
-                    ST_MOVING, ST_MOVING_VOL)
+                    MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NOT_HELD, PAREA, PBAND, PGBED, PGX, PGY, PGZ,
+                    PH, PIDX, PIDY, PINVA, PKG, PLAM, PSIG, PSTRESS, PU, PV, PWALL, ST_CHANGED, ST_CLIPPED, ST_HMIN,
+                    ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL)
 
 _u = np.uint64      # an unsigned index: numba then tests no negative index, which blocks vectorisation
 
@@ -49,11 +49,13 @@ _JIT = dict(cache=True, error_model="numpy")
 
 
 @njit(parallel=True, **_JIT)
-def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg, vel, P,
-                      fx, fy, strain_k, dt_prev, keep_k=False):
+def cell_coefficients(q, aux, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, kap, kg, vel, P, strain_k, dt_prev,
+                      keep_k=False):
     """k_ap, ``kg = ((1 - lambda) k_ap + lambda) g_z`` and the velocity ``vel = (u, v)`` of every cell of the box
-    (zero below the dry threshold), and the packed primitives ``P`` (u, v, effective stress, dead band) that the
-    transverse shear of :func:`update` reads.
+    (zero below the dry threshold), and the packed cells ``P`` (:mod:`solver.state`: velocities, effective stress,
+    dead band, signal speed, depth, lambda, kg) that the faces and the update read; the velocities and packed
+    cells, not k, also of the two cells beyond the box on every side, which the faces at its edges read.  The
+    static rows of ``P`` (walls, areas, gravity, inverse distances) are the stepper's, written once.
 
     The divergence uses only wet, non-wall neighbours (a dry neighbour has no velocity, and counting it would
     make every spreading front look compressive); its sign alone matters, outside the dead band of
@@ -99,9 +101,8 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
         # the interior columns in one loop without index tests, the edge columns after it
         for ii in range(m):
             i = _u(lo + ii)
-            k = _cell_k(Pj, PS, PN, i - _u(1), i, i + _u(1), True, True, hasS, hasN, kap[j, i], fx[DIST, j, i],
-                        fx[DIST, j, i + 1], fy[DIST, j, i], fy[DIST, j + 1, i], h_dry, k_act, k_pass, kfix, switching,
-                        strain_k, dt_prev)
+            k = _cell_k(Pj, PS, PN, i - _u(1), i, i + _u(1), True, True, hasS, hasN, kap[j, i], h_dry, k_act,
+                        k_pass, kfix, switching, strain_k, dt_prev)
             kap[j, i] = k
             kg[j, i] = wave_coefficient(k, Pj[PLAM, i], Pj[PGZ, i])
             Pj[PKG, i] = kg[j, i]
@@ -109,8 +110,7 @@ def cell_coefficients(q, aux, wall, lam, k_act, k_pass, mode, h_dry, j0, j1, i0,
             if i >= lo and i < lo + m:
                 continue
             k = _cell_k(Pj, PS, PN, max(i - 1, 0), i, min(i + 1, nx - 1), i >= 1, i + 1 < nx, hasS, hasN,
-                        kap[j, i], fx[DIST, j, i], fx[DIST, j, i + 1], fy[DIST, j, i], fy[DIST, j + 1, i], h_dry,
-                        k_act, k_pass, kfix, switching, strain_k, dt_prev)
+                        kap[j, i], h_dry, k_act, k_pass, kfix, switching, strain_k, dt_prev)
             kap[j, i] = k
             kg[j, i] = wave_coefficient(k, Pj[PLAM, i], Pj[PGZ, i])
             Pj[PKG, i] = kg[j, i]
@@ -123,10 +123,10 @@ def _wet_neighbour(Pn, i, has, comp, own, h_dry):
 
 
 @njit(inline="always", **_JIT)
-def _cell_k(Pj, PS, PN, iw, i, ie, hasW, hasE, hasS, hasN, k_prev, dw, de, ds, dn, h_dry, k_act, k_pass, kfix,
-            switching, strain_k, dt_prev):
+def _cell_k(Pj, PS, PN, iw, i, ie, hasW, hasE, hasS, hasN, k_prev, h_dry, k_act, k_pass, kfix, switching, strain_k,
+            dt_prev):
     """k_ap of cell i of the packed row ``Pj`` (its rows below and above ``PS``/``PN``, its columns ``iw``/``ie``
-    beside it; ``has*``: those neighbours exist; ``d*``: the distances across its four faces), in select form:
+    beside it; ``has*``: those neighbours exist), in select form:
     the fixed k of the mode, or with switching k the sign of the divergence of the wet neighbours' velocities
     (:func:`cell_coefficients`)."""
     h = Pj[PH, i]
@@ -138,7 +138,7 @@ def _cell_k(Pj, PS, PN, iw, i, ie, hasW, hasE, hasS, hasN, k_prev, dw, de, ds, d
     vs = _wet_neighbour(PS, i, hasS, PV, v, h_dry)
     k = lateral_stress_k((ue - uw) + (vn - vs), Pj[PBAND, i], k_act, k_pass)
     if strain_k > 0.0:
-        k = mobilised_k(k, k_prev, abs((ue - uw) / (dw + de) + (vn - vs) / (ds + dn)), dt_prev, strain_k)
+        k = mobilised_k(k, k_prev, abs((ue - uw) * Pj[PIDX, i] + (vn - vs) * Pj[PIDY, i]), dt_prev, strain_k)
     return k if switching & (h > h_dry) & ((u != 0.0) | (v != 0.0) | (strain_k > 0.0)) else kfix
 
 
@@ -472,7 +472,7 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P,
             if tracer:
                 hl = a * q0[HL, j, i] + b * (qs[HL, j, i] - c * dl)
             if h < 0.0 and h > -h_tol:
-                clipped -= h / inva
+                clipped -= h * P[j, PAREA, i]
                 h = 0.0
                 hl = 0.0
             hmin = min(hmin, h)
@@ -501,7 +501,7 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P,
                             ps = P[j - 1, PSTRESS, i]
                             us = P[j - 1, PU, i]
                         mx = transverse_shear(mx, dt, sin_phi_int, kap[j, i], h,
-                                              abs(pn - ps) / (fy[DIST, j, i] + fy[DIST, j + 1, i]), un - us, band)
+                                              abs(pn - ps) * P[j, PIDY, i], un - us, band)
                     pe = pc
                     pw = pc
                     ve = vc
@@ -513,7 +513,7 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P,
                         pw = P[j, PSTRESS, i - 1]
                         vw = P[j, PV, i - 1]
                     my = transverse_shear(my, dt, sin_phi_int, kap[j, i], h,
-                                          abs(pe - pw) / (fx[DIST, j, i] + fx[DIST, j, i + 1]), ve - vw, band)
+                                          abs(pe - pw) * P[j, PIDX, i], ve - vw, band)
                 # the reaction of walls and held faces first: friction resists only what they leave
                 mx, my = no_penetration(mx, my, F[j, FC, i], F[j, FC, i + 1], G[j, FC, i] if do_y else 0.0,
                                         G[j + 1, FC, i] if do_y else 0.0)
@@ -541,7 +541,7 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P,
                     sig = max(sig, signal_speed(q_start[HU, j, i] / h0 if w0 else 0.0,
                                                 q_start[HV, j, i] / h0 if w0 else 0.0,
                                                 aux[GZ, j, i], h0 if w0 else 0.0, c_fac))
-                mx, my = speed_limit(mx, my, h, sig + dt * math.sqrt(aux[GX, j, i] ** 2 + aux[GY, j, i] ** 2))
+                mx, my = speed_limit(mx, my, h, sig + dt * P[j, PGBED, i])
             qn[H, j, i] = h
             qn[HU, j, i] = mx
             qn[HV, j, i] = my
@@ -549,10 +549,10 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P,
                 qn[HL, j, i] = hl
             thick = h > h_film
             if mx != 0.0 or my != 0.0:
-                moving_vol += h / inva
+                moving_vol += h * P[j, PAREA, i]
                 if thick:
                     moving = 1.0
-                    ke += 0.5 * (mx * mx + my * my) / h / inva
+                    ke += 0.5 * (mx * mx + my * my) / h * P[j, PAREA, i]
             if h != q_start[H, j, i] and (thick or q_start[H, j, i] > h_film):
                 changed = 1.0
             if h > 0.0:

@@ -38,7 +38,10 @@ transverse-shear source:
     PSIG      |v| + 2c, the cell's dry-front speed (solver.sources.signal_speed), for the speed limit
 and, for the vector pass over faces (solver.muscl.x_fluxes), everything a face reads of a cell, so that its loop
 reads one array: the depth ``PH``, ``PKG`` (kappa g_z), ``PLAM`` (lambda), and the static ``PWALL`` (1 on a
-wall), ``PINVA``, ``PGX``, ``PGY``, ``PGZ`` (copies of the terrain's, written once per run).
+wall), ``PINVA``, ``PGX``, ``PGY``, ``PGZ`` (copies of the terrain's, written once per run); and what the update
+would otherwise divide or take a root for in every cell and stage: the area ``PAREA``, the inverse distances
+across the cell ``PIDX``, ``PIDY`` (between its two x faces', its two y faces' neighbours) and ``PGBED``, the
+magnitude of the gravity along the bed.
 """
 
 H, HU, HV, HL = 0, 1, 2, 3
@@ -53,8 +56,8 @@ NFACE = 2
 FH, FN, FT, FL, FC, FS, FX = 0, 1, 2, 3, 4, 5, 6
 NFLUX = 7
 
-PU, PV, PSTRESS, PBAND, PSIG, PH, PKG, PLAM, PWALL, PINVA, PGX, PGY, PGZ = range(13)
-NPRIM = 13
+PU, PV, PSTRESS, PBAND, PSIG, PH, PKG, PLAM, PWALL, PINVA, PGX, PGY, PGZ, PAREA, PIDX, PIDY, PGBED = range(17)
+NPRIM = 17
 
 # How a face is held by static friction (solver.faces): not at all, between two resting cells, or with only the
 # left / right cell at rest (the moving side meets a wall)

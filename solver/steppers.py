@@ -33,8 +33,8 @@ from .box import copy_box
 from .muscl import cell_coefficients, update, x_fluxes, x_holds, y_fluxes, y_holds
 from .plan import Setup, State
 from .row_sweep import n_strips, pack_static, step_rows
-from .state import (FH, GX, GY, GZ, INVA, LEN, NFLUX, NPRIM, NSTAT, PGX, PGY, PGZ, PINVA, PWALL, ST_HMIN, ST_OUT,
-                    ST_RATE_X)
+from .state import (DIST, FH, GX, GY, GZ, INVA, LEN, NFLUX, NPRIM, NSTAT, PAREA, PGBED, PGX, PGY, PGZ, PIDX, PIDY,
+                    PINVA, PWALL, ST_HMIN, ST_OUT, ST_RATE_X)
 
 CFL_MAX = 1.0   # a first-order step whose own Courant number came out above this is redone
 MAX_HALVINGS = 40
@@ -181,6 +181,10 @@ class SecondOrder(_Stepper):
         self.P[:, PGX, :] = setup.aux[GX]
         self.P[:, PGY, :] = setup.aux[GY]
         self.P[:, PGZ, :] = setup.aux[GZ]
+        self.P[:, PAREA, :] = 1.0 / setup.aux[INVA]
+        self.P[:, PIDX, :] = 1.0 / (setup.fx[DIST, :, :-1] + setup.fx[DIST, :, 1:])
+        self.P[:, PIDY, :] = 1.0 / (setup.fy[DIST, :-1, :] + setup.fy[DIST, 1:, :])
+        self.P[:, PGBED, :] = np.hypot(setup.aux[GX], setup.aux[GY])
         self.kg = np.zeros((ny, nx))
         self.F = np.zeros((ny, NFLUX, nx + 1))
         self.G = np.zeros((ny + 1, NFLUX, nx))
@@ -215,8 +219,8 @@ class SecondOrder(_Stepper):
         with strain over ``dt_prev``; ``keep_k``: velocities and primitives only)."""
         s, p = self.setup, self
         j0, j1, i0, i1 = box
-        cell_coefficients(q, s.aux, s.wall, self.state.lam, s.k_act, s.k_pass, s.mode, s.h_dry, j0, j1, i0, i1,
-                          self.state.kap, p.kg, p.vel, p.P, s.fx, s.fy, s.k_strain, dt_prev, keep_k)
+        cell_coefficients(q, s.aux, self.state.lam, s.k_act, s.k_pass, s.mode, s.h_dry, j0, j1, i0, i1,
+                          self.state.kap, p.kg, p.vel, p.P, s.k_strain, dt_prev, keep_k)
 
     def _holds(self, q: np.ndarray, box, x: bool) -> None:
         """The holds of the x faces (``x``) or the y faces of ``q``, its coefficients in place, as the first-order
