@@ -89,23 +89,24 @@ def step_floor(d: float, g: float, bound: float, cfl: float, h_max: float, k_pas
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def scan(q, h_dry, j0, j1, i0, i1):
-    """(non-finite values, smallest depth, largest speed of the cells deeper than ``h_dry``) over the box."""
+def scan(q, h_dry, limit, j0, j1, i0, i1):
+    """(non-finite values, smallest depth, cells deeper than ``h_dry`` faster than ``limit``) over the box; the
+    speed is compared as ``|m|^2 > (limit h)^2``, without a root or a division in every cell."""
     nq = q.shape[0]
     bad = 0
     hmin = math.inf
-    vmax = 0.0
+    fast = 0
     for jj in prange(j1 - j0):
         j = j0 + jj
-        for i in range(i0, i1):
+        for ii in range(i1 - i0):
+            i = i0 + ii
             for k in range(nq):
-                if not math.isfinite(q[k, j, i]):
-                    bad += 1
+                bad += 0 if math.isfinite(q[k, j, i]) else 1
             h = q[H, j, i]
             hmin = min(hmin, h)
-            if h > h_dry:
-                vmax = max(vmax, math.sqrt(q[HU, j, i] ** 2 + q[HV, j, i] ** 2) / h)
-    return bad, hmin, vmax
+            lim = limit * h
+            fast += 1 if (h > h_dry) & (q[HU, j, i] ** 2 + q[HV, j, i] ** 2 > lim * lim) else 0
+    return bad, hmin, fast
 
 
 class Health:
@@ -135,9 +136,9 @@ class Health:
                                    detail=f"dt = {dt:.3g} s is below the floor {self.floor:.3g} s (a signal speed "
                                           f"1000x the bound {self.bound:.4g} m/s)")
         j0, j1, i0, i1 = box
-        bad, hmin, vmax = scan(q, self.h_dry, j0, j1, i0, i1)
         limit = self.bound + float(self.terrain.g) * t
-        if bad == 0 and hmin >= -self.h_tol and vmax <= limit:
+        bad, hmin, fast = scan(q, self.h_dry, limit, j0, j1, i0, i1)
+        if bad == 0 and hmin >= -self.h_tol and fast == 0:
             return
         sub = q[:, j0:j1, i0:i1]
         if bad:
@@ -151,6 +152,7 @@ class Health:
         with np.errstate(invalid="ignore", divide="ignore"):
             s = np.where(h > self.h_dry, np.hypot(sub[HU], sub[HV]) / np.where(h > self.h_dry, h, 1.0), 0.0)
         j, i = np.unravel_index(np.argmax(s), s.shape)
+        vmax = float(s[j, i])
         self._fail("speed bound", step, t, j0 + j, i0 + i, vmax, limit,
                    f"speed {vmax:.4g} m/s at depth {h[j, i]:.3g} m exceeds V + g t = {limit:.4g} m/s (V = "
                    f"{self.bound:.4g} m/s: free fall down the scene's drop plus the release's dry-front speed)")

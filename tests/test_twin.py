@@ -160,3 +160,63 @@ def test_second_order_step_equals_numpy_twin(seed, ny, nx, mode, tracer, strain)
     _, ok, _ = stepper.advance(box, dt, fluxes_known=True)
     assume(ok)      # a step the stepper would retry at half dt
     _assert_state(stepper.qn, q_ref, setup.fields)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 8), st.integers(3, 11),
+       st.sampled_from(["switching", "active", "passive", "isotropic"]), st.booleans(), st.booleans())
+def test_vector_face_pass_equals_face_flux_face_by_face(seed, ny, nx, mode, decide, hancock):
+    """The second-order passes over faces run a vector pass in select form over the faces with two grid cells on
+    either side and leave walls, edges and held faces to the scalar ``face_flux``: on every face of a random
+    state (walls, open edges, dry and resting cells, holds decided or reused, MUSCL or Hancock states) the
+    result is the scalar path's, to rounding."""
+    from solver.muscl import _face
+    from solver.state import DIST, FC, FH, FL, FN, FT, GX, GY, LEN
+
+    sc, mat = _random_case(seed, ny, nx, mode)
+    setup, state = _prepare(sc, mat, 2, False)
+    stepper = SecondOrder(setup, state)
+    box = (0, ny, 0, nx)
+    q = state.q
+    stepper.coefficients(q, box)
+    rng = np.random.default_rng(seed)
+    if not decide:
+        stepper.held_x[:] = rng.integers(0, 4, size=stepper.held_x.shape)
+        stepper.held_y[:] = rng.integers(0, 4, size=stepper.held_y.shape)
+    was_x, was_y = stepper.held_x.copy(), stepper.held_y.copy()
+    half_dt = 2e-3 if hancock else 0.0
+    rx, ry = stepper.fluxes(q, box, reuse_held=not decide, half_dt=half_dt, coefficients=False)
+    s, w = setup, setup.wall
+    args = (q, stepper.vel, stepper.kg, state.lam, s.aux, s.tanphi, s.h_dry)
+    comps = [FH, FN, FT, FL, FC]
+    scale = max(float(np.abs(stepper.F[:, comps]).max()), float(np.abs(stepper.G[:, comps]).max()), 1e-300)
+    best_x = np.zeros(ny)
+    for j in range(ny):
+        for f in range(nx + 1):
+            inL, inR = f >= 1 and w[j, f - 1] == 0, f < nx and w[j, f] == 0
+            if not (inL or inR):
+                continue
+            fh, fn, ft, fl, fc, sw, hold = _face(
+                *args, 0, GX, inL, j, f - 1, inR, j, f, f >= 2 and w[j, f - 2] == 0, j, f - 2,
+                f + 1 < nx and w[j, f + 1] == 0, j, f + 1, s.fx[LEN, j, f], s.fx[DIST, j, f],
+                f == 0 and s.open_x[0], f == nx and s.open_x[1], not decide, int(was_x[j, f]), half_dt)
+            np.testing.assert_allclose(stepper.F[j, comps, f], [fh, fn, ft, fl, fc], rtol=0, atol=1e-12 * scale)
+            assert stepper.held_x[j, f] == hold
+            best_x[j] = max(best_x[j], sw)
+    assert rx == pytest.approx(best_x.max(), rel=1e-12)
+    if ny < 2:
+        return
+    best_y = np.zeros(ny + 1)
+    for f in range(ny + 1):
+        for i in range(nx):
+            inL, inR = f >= 1 and w[f - 1, i] == 0, f < ny and w[f, i] == 0
+            if not (inL or inR):
+                continue
+            fh, fn, ft, fl, fc, sw, hold = _face(
+                *args, 1, GY, inL, f - 1, i, inR, f, i, f >= 2 and w[f - 2, i] == 0, f - 2, i,
+                f + 1 < ny and w[f + 1, i] == 0, f + 1, i, s.fy[LEN, f, i], s.fy[DIST, f, i],
+                f == 0 and s.open_y[0], f == ny and s.open_y[1], not decide, int(was_y[f, i]), half_dt)
+            np.testing.assert_allclose(stepper.G[f, comps, i], [fh, fn, ft, fl, fc], rtol=0, atol=1e-12 * scale)
+            assert stepper.held_y[f, i] == hold
+            best_y[f] = max(best_y[f], sw)
+    assert ry == pytest.approx(best_y.max(), rel=1e-12)
