@@ -1,8 +1,10 @@
 """The flux through one face, pointwise: the static hold, HLLC between two fluid cells, walls and open edges.
 
-Both the first-order row sweep (for the faces its vector pass leaves: walls, edges, faces that touch a cell at
-rest) and the second-order MUSCL passes (for every face) call :func:`face_flux`, so a face is treated the same way
-by every scheme.
+Both the first-order row sweep and the second-order MUSCL passes run a vector pass in select form over the
+ordinary faces (HLLC between two fluid cells, :func:`solver.riemann.hllc_select`) and call :func:`face_flux` for
+the faces it leaves (walls, edges, faces that touch a cell at rest or are held), so a face is treated the same
+way by every scheme; the hold decision is written once (:func:`rest_hold_of`, :func:`one_side_hold`, in select
+form, so that the second-order vector pass decides with it too).
 
 The static hold (``physics.md`` sec. 6, extended here to every face that touches resting material)
     HLLC knows the pressure jump across a face but not the gravity along the bed or the Coulomb resistance, which

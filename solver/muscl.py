@@ -5,11 +5,14 @@ One stage of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3) is
 1. :func:`cell_coefficients` - velocities, the lateral stress coefficient k_ap of every wet cell
    (:func:`solver.sources.lateral_stress_k`), ``kg = kappa g_z``, and the packed primitives ``P`` that the
    transverse-shear source reads;
-2. :func:`x_fluxes`, :func:`y_fluxes` - on every face of the active box, :func:`solver.faces.face_flux` with
-   minmod-limited face states: the static Coulomb hold, HLLC, reflective walls and outflow-only edges; each
-   returns per row the largest ``|S| L / A`` that sets the time step.  Which faces are held is decided once per
-   step, from the state at its start (``held``), and reused by the second stage, so an intermediate stage cannot
-   unlock a deposit that the step began with at rest;
+2. :func:`x_fluxes`, :func:`y_fluxes` - on every face of the active box, the flux of
+   :func:`solver.faces.face_flux` with minmod-limited face states: the static Coulomb hold, HLLC, reflective walls
+   and outflow-only edges; each returns per row the largest ``|S| L / A`` that sets the time step.  A row of faces
+   runs in two passes, as the first-order row sweep does: a vector pass in select form (:func:`_vector_face`,
+   reading one array, the packed cells ``P``) over the faces with two grid cells on either side, and
+   ``face_flux`` itself over what that pass leaves (walls, edges, held faces).  Which faces are held is decided
+   once per step, from the state at its start (``held``), and reused by the second stage, so an intermediate
+   stage cannot unlock a deposit that the step began with at rest;
 3. :func:`update` - the conservative update ``U -= dt/A sum(L F)`` followed, in the last stage, by the sources of
    :mod:`solver.sources` (gravity along the bed, then transverse shear, basal Coulomb friction with the
    centripetal load and pore-fluid viscosity as one impulse that stops the flow and never reverses it).
@@ -20,7 +23,9 @@ The first-order step is :mod:`solver.row_sweep`; both equal their NumPy twins in
 The same passes make the dimensionally split MUSCL-Hancock step (:class:`solver.steppers.SecondOrder` with
 ``split``): the fluxes of one direction at a time (``x_fluxes`` or ``y_fluxes`` with ``half_dt > 0``: MC-limited
 states advanced half a step, :func:`solver.faces.face_flux`) and an update with that direction's fluxes alone
-(``flux_x``/``flux_y``), the sources after the last sweep.  It has no NumPy twin.
+(``flux_x``/``flux_y``), the sources after the last sweep; k and the holds of both directions are decided once,
+at the step's start (:func:`x_holds`, :func:`y_holds` decide those of the second sweep without its fluxes).  It
+has no NumPy twin; ``tests/test_twin.py`` holds its vector face pass to ``face_flux`` face by face.
 
 Every loop covers only the active box ``[j0, j1) x [i0, i1)`` that holds all mass plus a margin: dry terrain
 costs nothing.  Loops are written as ``range(m)`` plus an offset (numba keeps a wrap-around test on signed

@@ -98,8 +98,9 @@ def test_rotation_by_90_degrees_agrees_to_the_splitting_error_which_falls_with_t
     """The rotated scene sweeps y first where the original sweeps x first: the two differ by the splitting error,
     which halves with the cell (1.7 % and 0.8 % of the volume moved when measured); the unsplit step agrees to
     round-off (test_conservation_symmetry).  With k switched by the sign of div v the difference does not fall
-    (2.1 %, 2.4 %): the second sweep takes k from the divergence after the first, and a switch between k_act and
-    k_pass is a discrete choice, as round-off is for the unsplit step (test_planar_dem_equals_bed_fitted_plane)."""
+    (1.8 %, 2.8 %, 6.2 % on three grids, k decided once a step for both sweeps; 2.1 %, 2.4 %, 6.6 % when the second
+    sweep took k from the divergence after the first): a switch between k_act and k_pass is a discrete choice that
+    the splitting error tips, as round-off does for the unsplit step (test_planar_dem_equals_bed_fitted_plane)."""
     mat = Material(phi_bed=20.0, phi_int=30.0, earth_pressure="isotropic")
     diffs = []
     for k in (1, 2):
