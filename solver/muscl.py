@@ -131,9 +131,8 @@ def _wet_neighbour(Pn, i, has, comp, own, h_dry):
 def _cell_k(Pj, PS, PN, iw, i, ie, hasW, hasE, hasS, hasN, k_prev, h_dry, k_act, k_pass, kfix, switching, strain_k,
             dt_prev):
     """k_ap of cell i of the packed row ``Pj`` (its rows below and above ``PS``/``PN``, its columns ``iw``/``ie``
-    beside it; ``has*``: those neighbours exist), in select form:
-    the fixed k of the mode, or with switching k the sign of the divergence of the wet neighbours' velocities
-    (:func:`cell_coefficients`)."""
+    beside it; ``has*``: those neighbours exist), in select form: the fixed k of the mode, or with switching k the
+    sign of the divergence of the wet neighbours' velocities (:func:`cell_coefficients`)."""
     h = Pj[PH, i]
     u = Pj[PU, i]
     v = Pj[PV, i]

@@ -170,7 +170,7 @@ class SecondOrder(_Stepper):
         if self.split:
             self.stages = 1     # a split step takes each cell through one update of the scheme, as first order does
         self.x_first = True
-        self.sweep_rate = None          # split: the rates of the last x and y sweeps, which estimate the next step's
+        self.sweep_rate = None          # split: the rates of the last x and y sweeps, the next step's estimates
         self.qs = state.q.copy()
         self.q1 = state.q.copy() if self.split and setup.do_y else None
         self.vel = np.zeros((2, ny, nx))
