@@ -92,6 +92,31 @@ def hancock(h, un, ut, sh, su, sv, kg, nu):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
+def face_states(hLL, uLL, vLL, hL, unL, utL, kgL, hR, unR, utR, kgR, hRR, uRR, vRR, nu):
+    """The MUSCL states ``(h, u_n, u_t)`` on either side of the face between cells L and R (their outer
+    neighbours LL and RR, or the cells themselves next to a wall or edge): each cell's slopes limited by minmod,
+    or with ``nu = dt / (2 dx) > 0`` by MC and the cell advanced half a step (:func:`hancock`); returns
+    ``(h, u_n, u_t)`` of L's right face, then of R's left face."""
+    sharp = nu > 0.0
+    dh = hR - hL
+    du = unR - unL
+    dv = utR - utL
+    shL = limited(hL - hLL, dh, sharp)
+    suL = limited(unL - uLL, du, sharp)
+    svL = limited(utL - vLL, dv, sharp)
+    shR = limited(dh, hRR - hR, sharp)
+    suR = limited(du, uRR - unR, sharp)
+    svR = limited(dv, vRR - utR, sharp)
+    hLs, uLs, vLs = hL, unL, utL
+    hRs, uRs, vRs = hR, unR, utR
+    if sharp:
+        hLs, uLs, vLs = hancock(hL, unL, utL, shL, suL, svL, kgL, nu)
+        hRs, uRs, vRs = hancock(hR, unR, utR, shR, suR, svR, kgR, nu)
+    return (hLs + 0.5 * shL, uLs + 0.5 * suL, vLs + 0.5 * svL,
+            hRs - 0.5 * shR, uRs - 0.5 * suR, vRs - 0.5 * svR)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
 def rest_hold(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist):
     """The hold of a face between two cells at rest: ``HELD_BOTH`` where there is mass and friction holds it
     (:func:`solver.riemann.face_is_held`), else ``NOT_HELD``."""
@@ -196,23 +221,9 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
             contact = hold != HELD_BOTH or (hL > h_dry and hR > h_dry)
             return fh, fn, ft, fl, 1.0 if contact else 0.0, s, hold
         if second:
-            sharp = nu > 0.0
-            dh = hR - hL
-            du = unR - unL
-            dv = utR - utL
-            shL = limited(hL - hLL, dh, sharp)
-            suL = limited(unL - uLL, du, sharp)
-            svL = limited(utL - vLL, dv, sharp)
-            shR = limited(dh, hRR - hR, sharp)
-            suR = limited(du, uRR - unR, sharp)
-            svR = limited(dv, vRR - utR, sharp)
-            hLs, uLs, vLs = hL, unL, utL
-            hRs, uRs, vRs = hR, unR, utR
-            if sharp:
-                hLs, uLs, vLs = hancock(hL, unL, utL, shL, suL, svL, kgL, nu)
-                hRs, uRs, vRs = hancock(hR, unR, utR, shR, suR, svR, kgR, nu)
-            fh, fn, ft, fl, s = hllc(hLs + 0.5 * shL, uLs + 0.5 * suL, vLs + 0.5 * svL, lamL, kgL,
-                                     hRs - 0.5 * shR, uRs - 0.5 * suR, vRs - 0.5 * svR, lamR, kgR, h_dry)
+            hLf, uLf, vLf, hRf, uRf, vRf = face_states(hLL, uLL, vLL, hL, unL, utL, kgL,
+                                                       hR, unR, utR, kgR, hRR, uRR, vRR, nu)
+            fh, fn, ft, fl, s = hllc(hLf, uLf, vLf, lamL, kgL, hRf, uRf, vRf, lamR, kgR, h_dry)
         else:
             fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
         if not reuse_held and restL != restR:

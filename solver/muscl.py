@@ -37,7 +37,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .faces import face_flux, face_hold, hancock, limited, one_side_hold, rest_hold_of
+from .faces import face_flux, face_hold, face_states, one_side_hold, rest_hold_of
 from .riemann import face_balance, hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
@@ -233,28 +233,14 @@ def _vector_face(PLL, iLL, PL, iL, PR, iR, PRR, iRR, un, ut, gn, length, dist, t
     vRR = PRR[ut, iRR] if outR else utR
     kgL, lamL = PL[PKG, iL], PL[PLAM, iL]
     kgR, lamR = PR[PKG, iR], PR[PLAM, iR]
-    sharp = half_dt > 0.0
-    dh = hR - hL
-    du = unR - unL
-    dv = utR - utL
-    shL = limited(hL - hLL, dh, sharp)
-    suL = limited(unL - uLL, du, sharp)
-    svL = limited(utL - vLL, dv, sharp)
-    shR = limited(dh, hRR - hR, sharp)
-    suR = limited(du, uRR - unR, sharp)
-    svR = limited(dv, vRR - utR, sharp)
-    nu = half_dt / dist if sharp else 0.0
-    hLs, uLs, vLs = hancock(hL, unL, utL, shL, suL, svL, kgL, nu)
-    hRs, uRs, vRs = hancock(hR, unR, utR, shR, suR, svR, kgR, nu)
-    hLf = hLs + 0.5 * shL
-    hRf = hRs - 0.5 * shR
+    hLf, uLf, vLf, hRf, uRf, vRf = face_states(hLL, uLL, vLL, hL, unL, utL, kgL, hR, unR, utR, kgR,
+                                               hRR, uRR, vRR, half_dt / dist if half_dt > 0.0 else 0.0)
     hwL = hLf if hLf > h_dry else 0.0
     hwR = hRf if hRf > h_dry else 0.0
     fh, fn, ft, fl, spd = hllc_select(
-        hLf, uLs + 0.5 * suL, vLs + 0.5 * svL, lamL, kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL,
-        1.0 / (hwL if hwL > 0.0 else 1.0),
-        hRf, uRs - 0.5 * suR, vRs - 0.5 * svR, lamR, kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR,
-        1.0 / (hwR if hwR > 0.0 else 1.0), h_dry)
+        hLf, uLf, vLf, lamL, kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL, 1.0 / (hwL if hwL > 0.0 else 1.0),
+        hRf, uRf, vRf, lamR, kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR, 1.0 / (hwR if hwR > 0.0 else 1.0),
+        h_dry)
     restL = (unL == 0.0) & (utL == 0.0)
     restR = (unR == 0.0) & (utR == 0.0)
     drive, resist = face_balance(hL, kgL, PL[gn, iL], (1.0 - lamL) * tanphi * PL[PGZ, iL],
@@ -265,6 +251,16 @@ def _vector_face(PLL, iLL, PL, iL, PR, iR, PRR, iRR, un, ut, gn, length, dist, t
     hold = decided if decide else was_held
     w = length * max(PL[PINVA, iL], PR[PINVA, iR])
     return fh, fn, ft, fl, spd * w, hold, inL & inR & (hold == NOT_HELD)
+
+
+@njit(inline="always", **_JIT)
+def _put_vector(Y, Hr, k, fh, fn, ft, fl, sw, hold, ordinary):
+    """What the vector pass found for face k into its row of faces ``Y`` (:func:`_put`, no contact), its ``|S|
+    L/A`` and whether the scalar pass must redo it (``FS``, ``FX``), and its hold into the row of holds ``Hr``."""
+    _put(Y, k, fh, fn, ft, fl, 0.0)
+    Y[FS, k] = sw
+    Y[FX, k] = 0.0 if ordinary else 1.0
+    Hr[k] = np.uint8(hold)
 
 
 @njit(parallel=True, **_JIT)
@@ -291,14 +287,7 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
             fh, fn, ft, fl, sw, hold, ordinary = _vector_face(
                 Pj, f - _u(2), Pj, f - _u(1), Pj, f, Pj, f + _u(1), PU, PV, PGX, Lj[f], Dj[f], tanphi, h_dry,
                 half_dt, not reuse_held, Hj[f])
-            Fj[FH, f] = fh
-            Fj[FN, f] = fn
-            Fj[FT, f] = ft
-            Fj[FL, f] = fl
-            Fj[FC, f] = 0.0
-            Fj[FS, f] = sw
-            Fj[FX, f] = 0.0 if ordinary else 1.0
-            Hj[f] = np.uint8(hold)
+            _put_vector(Fj, Hj, f, fh, fn, ft, fl, sw, hold, ordinary)
         smax = 0.0
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
@@ -352,14 +341,7 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
                 fh, fn, ft, fl, sw, hold, ordinary = _vector_face(
                     PLL, i, PL, i, PR, i, PRR, i, PV, PU, PGY, Lf[i], Df[i], tanphi, h_dry, half_dt,
                     not reuse_held, Hf[i])
-                Gf[FH, i] = fh
-                Gf[FN, i] = fn
-                Gf[FT, i] = ft
-                Gf[FL, i] = fl
-                Gf[FC, i] = 0.0
-                Gf[FS, i] = sw
-                Gf[FX, i] = 0.0 if ordinary else 1.0
-                Hf[i] = np.uint8(hold)
+                _put_vector(Gf, Hf, i, fh, fn, ft, fl, sw, hold, ordinary)
         smax = 0.0
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
