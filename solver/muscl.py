@@ -390,8 +390,33 @@ def y_holds(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, j0, j1, i0, i1, held)
                                     f - 1, i, f < ny and wall[f, i] == 0, f, i, fy[DIST, f, i])
 
 
+@njit(inline="always", **_JIT)
+def _balance(Fj, Gs, Gn, Lw, Le, Ls, Ln, i, ps, flux_x, flux_y, tracer):
+    """``sum L F`` of cell i over its x faces (``flux_x``: the row of faces ``Fj``, lengths ``Lw``/``Le``) and its
+    y faces (``flux_y``: the rows ``Gs``/``Gn``, lengths ``Ls``/``Ln``), for the depth, the x and y momenta (the
+    normal components less the cell pressure ``ps`` times the length difference) and the tracer."""
+    dh = 0.0
+    dmx = 0.0
+    dmy = 0.0
+    dl = 0.0
+    if flux_x:
+        dh = flux_difference(Le, Fj[FH, i + _u(1)], Lw, Fj[FH, i])
+        dmx = normal_momentum_difference(Le, Fj[FN, i + _u(1)], Lw, Fj[FN, i], ps)
+        dmy = flux_difference(Le, Fj[FT, i + _u(1)], Lw, Fj[FT, i])
+        if tracer:
+            dl = flux_difference(Le, Fj[FL, i + _u(1)], Lw, Fj[FL, i])
+    if flux_y:
+        dh += flux_difference(Ln, Gn[FH, i], Ls, Gs[FH, i])
+        dmy += normal_momentum_difference(Ln, Gn[FN, i], Ls, Gs[FN, i], ps)
+        dmx += flux_difference(Ln, Gn[FT, i], Ls, Gs[FT, i])
+        if tracer:
+            dl += flux_difference(Ln, Gn[FL, i], Ls, Gs[FL, i])
+    return dh, dmx, dmy, dl
+
+
+
 @njit(parallel=True, **_JIT)
-def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P, tanphi, sin_phi_int, visc, turb,
+def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanphi, sin_phi_int, visc, turb,
            h_dry, h_tol, h_film, sources, do_y, curvature, transverse, tracer, c_fac, j0, j1, i0, i1, stats,
            flux_x=True, flux_y=True):
     r"""``qn = a q0 + (1-a) (qs - dt/A sum L F(qs))``, then (if ``sources``) the source step on qn.
@@ -405,148 +430,147 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, wall, lam, kap, kg, P,
     ``a = 0, qs = q0`` without sources is Heun's first stage; ``a = 1/2, qs = q0 + dt L(q0)`` with sources
     closes the step.  Each stage ends with the speed limit of :func:`solver.sources.speed_limit`: the dry-front
     speeds |v| + 2c of the stage state's cell and neighbours (``P[PSIG]``, ``c_fac = max(1, k_pass)``) and, in
-    the closing stage, the cell's own at the start of the step, plus ``|g_bed| dt``.  The sources are those of :mod:`solver.sources`; transverse shear takes the gradients of the
-    stage state ``qs`` (packed in ``P`` by :func:`cell_coefficients`).
+    the closing stage, the cell's own at the start of the step, plus ``|g_bed| dt``.  The sources are those of
+    :mod:`solver.sources`; transverse shear takes the gradients of the stage state ``qs`` (packed in ``P`` by
+    :func:`cell_coefficients`).  Walls are read from ``P[PWALL]`` and keep their state.
+
+    One loop a row, in select form except for two shortcuts that give exactly what the full form gives: the
+    speed limit loads the neighbours' dry-front speeds only for a cell faster than its own (the bound is at least
+    that, and few cells come near it), and the stopping impulse runs only where something resists (with no
+    friction and no drag it is the identity).  The loop does not vectorise (it reads too many arrays for the
+    compiler's alias checks), so a rarely taken branch costs less here than a division always made.
 
     Writes per-row statistics into ``stats`` (the ``ST_*`` columns of :mod:`solver.state`).  Depths within
     ``h_tol`` below zero (round-off of a cell that drains exactly) are set to zero and their volume recorded.
     """
     ny, nx = q0.shape[1], q0.shape[2]
+    fy_on = do_y and flux_y
+    b = 1.0 - a
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
+        hasS = j >= 1
+        hasN = j + 1 < ny
+        Pj = P[j]
+        PS = P[j - 1] if hasS else Pj
+        PN = P[j + 1] if hasN else Pj
+        Fj = F[j]
+        Gs = G[j] if do_y else F[j]         # on a 1-D grid the y rows stand in for views never read
+        Gn = G[j + 1] if do_y else F[j]
+        Lx = fx[LEN, j]
+        Lys = fy[LEN, j] if do_y else fx[LEN, j]
+        Lyn = fy[LEN, j + 1] if do_y else fx[LEN, j]
+        q0H, q0U, q0V, q0L = q0[H, j], q0[HU, j], q0[HV, j], q0[HL if tracer else H, j]
+        qsH, qsU, qsV, qsL = qs[H, j], qs[HU, j], qs[HV, j], qs[HL if tracer else H, j]
+        qnH, qnU, qnV, qnL = qn[H, j], qn[HU, j], qn[HV, j], qn[HL if tracer else H, j]
+        h0H, h0U, h0V = q_start[H, j], q_start[HU, j], q_start[HV, j]
+        kgj = kg[j]
+        lamj = lam[j]
+        kapj = kap[j]
         hmin = np.inf
-        moving = 0.0
-        changed = 0.0
+        moving = False
+        changed = False
         ke = 0.0
         moving_vol = 0.0
         ilo = nx
         ihi = -1
         clipped = 0.0
         for ii in range(i1 - i0):
-            i = np.int64(i0 + ii)
-            if wall[j, i] != 0:
-                continue
-            inva = aux[INVA, j, i]
-            Lw = fx[LEN, j, i]
-            Le = fx[LEN, j, i + 1]
-            hs = qs[H, j, i]
-            Ps = 0.5 * kg[j, i] * hs * hs
-            dh = 0.0
-            dmx = 0.0
-            dmy = 0.0
-            dl = 0.0
-            if flux_x:
-                dh = flux_difference(Le, F[j, FH, i + 1], Lw, F[j, FH, i])
-                dmx = normal_momentum_difference(Le, F[j, FN, i + 1], Lw, F[j, FN, i], Ps)
-                dmy = flux_difference(Le, F[j, FT, i + 1], Lw, F[j, FT, i])
+            i = _u(i0 + ii)
+            hasW = ii + i0 >= 1
+            hasE = ii + i0 + 1 < nx
+            iw = i - _u(1) if hasW else i
+            ie = i + _u(1) if hasE else i
+            fluid = Pj[PWALL, i] == 0.0
+            hs = qsH[i]
+            dh, dmx, dmy, dl = _balance(Fj, Gs, Gn, Lx[i], Lx[i + _u(1)], Lys[i], Lyn[i], i, 0.5 * kgj[i] * hs * hs,
+                                        flux_x, fy_on, tracer)
+            c = dt * Pj[PINVA, i]
+            h = hs - c * dh
+            mx = qsU[i] - c * dmx
+            my = qsV[i] - c * dmy
+            hl = qsL[i] - c * dl if tracer else 0.0
+            if a != 0.0:        # Heun's closing stage (a split sweep and Heun's first stage skip the loads)
+                h = a * q0H[i] + b * h
+                mx = a * q0U[i] + b * mx
+                my = a * q0V[i] + b * my
                 if tracer:
-                    dl = flux_difference(Le, F[j, FL, i + 1], Lw, F[j, FL, i])
-            if do_y and flux_y:
-                Ls = fy[LEN, j, i]
-                Ln = fy[LEN, j + 1, i]
-                dh += flux_difference(Ln, G[j + 1, FH, i], Ls, G[j, FH, i])
-                dmy += normal_momentum_difference(Ln, G[j + 1, FN, i], Ls, G[j, FN, i], Ps)
-                dmx += flux_difference(Ln, G[j + 1, FT, i], Ls, G[j, FT, i])
-                if tracer:
-                    dl += flux_difference(Ln, G[j + 1, FL, i], Ls, G[j, FL, i])
-            c = dt * inva
-            b = 1.0 - a
-            h = a * q0[H, j, i] + b * (hs - c * dh)
-            mx = a * q0[HU, j, i] + b * (qs[HU, j, i] - c * dmx)
-            my = a * q0[HV, j, i] + b * (qs[HV, j, i] - c * dmy)
-            hl = 0.0
-            if tracer:
-                hl = a * q0[HL, j, i] + b * (qs[HL, j, i] - c * dl)
-            if h < 0.0 and h > -h_tol:
-                clipped -= h * P[j, PAREA, i]
-                h = 0.0
-                hl = 0.0
-            hmin = min(hmin, h)
-            if h <= h_dry:
-                mx = 0.0
-                my = 0.0
-            elif sources:
-                mx = gravity_along_bed(mx, aux[GX, j, i], h, dt)
-                my = gravity_along_bed(my, aux[GY, j, i], h, dt)
-                lm = lam[j, i]
+                    hl = a * q0L[i] + b * hl
+            clip = (h < 0.0) & (h > -h_tol)
+            hraw = h
+            h = 0.0 if clip else h
+            hl = 0.0 if clip else hl
+            wet = h > h_dry
+            if sources:
+                sx = gravity_along_bed(mx, Pj[PGX, i], h, dt)
+                sy = gravity_along_bed(my, Pj[PGY, i], h, dt)
                 if transverse:
-                    # central differences of the stage state (one-sided next to walls and edges)
-                    pc = P[j, PSTRESS, i]
-                    uc = P[j, PU, i]
-                    vc = P[j, PV, i]
-                    band = P[j, PBAND, i]
+                    pc = Pj[PSTRESS, i]
+                    band = Pj[PBAND, i]
                     if do_y:
-                        pn = pc
-                        ps = pc
-                        un = uc
-                        us = uc
-                        if j + 1 < ny and wall[j + 1, i] == 0:
-                            pn = P[j + 1, PSTRESS, i]
-                            un = P[j + 1, PU, i]
-                        if j >= 1 and wall[j - 1, i] == 0:
-                            ps = P[j - 1, PSTRESS, i]
-                            us = P[j - 1, PU, i]
-                        mx = transverse_shear(mx, dt, sin_phi_int, kap[j, i], h,
-                                              abs(pn - ps) * P[j, PIDY, i], un - us, band)
-                    pe = pc
-                    pw = pc
-                    ve = vc
-                    vw = vc
-                    if i + 1 < nx and wall[j, i + 1] == 0:
-                        pe = P[j, PSTRESS, i + 1]
-                        ve = P[j, PV, i + 1]
-                    if i >= 1 and wall[j, i - 1] == 0:
-                        pw = P[j, PSTRESS, i - 1]
-                        vw = P[j, PV, i - 1]
-                    my = transverse_shear(my, dt, sin_phi_int, kap[j, i], h,
-                                          abs(pe - pw) * P[j, PIDX, i], ve - vw, band)
-                # the reaction of walls and held faces first: friction resists only what they leave
-                mx, my = no_penetration(mx, my, F[j, FC, i], F[j, FC, i + 1], G[j, FC, i] if do_y else 0.0,
-                                        G[j + 1, FC, i] if do_y else 0.0)
-                m = math.sqrt(mx * mx + my * my)
-                load = aux[GZ, j, i]
+                        okN = hasN & (PN[PWALL, i] == 0.0)
+                        okS = hasS & (PS[PWALL, i] == 0.0)
+                        pN = PN[PSTRESS, i] if okN else pc
+                        pS = PS[PSTRESS, i] if okS else pc
+                        uN = PN[PU, i] if okN else Pj[PU, i]
+                        uS = PS[PU, i] if okS else Pj[PU, i]
+                        sx = transverse_shear(sx, dt, sin_phi_int, kapj[i], h, abs(pN - pS) * Pj[PIDY, i], uN - uS,
+                                              band)
+                    okE = hasE & (Pj[PWALL, ie] == 0.0)
+                    okW = hasW & (Pj[PWALL, iw] == 0.0)
+                    pe = Pj[PSTRESS, ie] if okE else pc
+                    pw = Pj[PSTRESS, iw] if okW else pc
+                    ve = Pj[PV, ie] if okE else Pj[PV, i]
+                    vw = Pj[PV, iw] if okW else Pj[PV, i]
+                    sy = transverse_shear(sy, dt, sin_phi_int, kapj[i], h, abs(pe - pw) * Pj[PIDX, i], ve - vw, band)
+                sx, sy = no_penetration(sx, sy, Fj[FC, i], Fj[FC, i + _u(1)], Gs[FC, i] if do_y else 0.0,
+                                        Gn[FC, i] if do_y else 0.0)
+                m = math.sqrt(sx * sx + sy * sy)
+                load = Pj[PGZ, i]
                 if curvature:
-                    load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], aux[CXY, j, i], mx / h, my / h)
-                res = basal_coulomb(lm, load, h, tanphi)
-                mx, my = stopping_impulse(mx, my, m, dt, res, pore_fluid_drag(visc, h) if visc > 0.0 else 0.0,
-                                          turbulent_drag(turb, h) if turb > 0.0 else 0.0)
-            if h > h_dry:
-                sig = P[j, PSIG, i]
-                if i + 1 < nx:
-                    sig = max(sig, P[j, PSIG, i + 1])
-                if i >= 1:
-                    sig = max(sig, P[j, PSIG, i - 1])
+                    load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], aux[CXY, j, i], sx / h, sy / h)
+                res = basal_coulomb(lamj[i], load, h, tanphi)
+                drag = pore_fluid_drag(visc, h) if visc > 0.0 else 0.0
+                quad = turbulent_drag(turb, h) if turb > 0.0 else 0.0
+                if (res > 0.0) | (drag > 0.0) | (quad > 0.0):
+                    sx, sy = stopping_impulse(sx, sy, m, dt, res, drag, quad)
+                mx = sx
+                my = sy
+            # the speed limit: only a cell faster than its own dry-front speed can pass the bound
+            lift = dt * Pj[PGBED, i]
+            m = math.sqrt(mx * mx + my * my)
+            if m > (Pj[PSIG, i] + lift) * h:
+                sig = max(Pj[PSIG, i], max(Pj[PSIG, ie], Pj[PSIG, iw]))
                 if do_y:
-                    if j + 1 < ny:
-                        sig = max(sig, P[j + 1, PSIG, i])
-                    if j >= 1:
-                        sig = max(sig, P[j - 1, PSIG, i])
+                    sig = max(sig, max(PN[PSIG, i], PS[PSIG, i]))
                 if a > 0.0:
-                    h0 = q_start[H, j, i]
-                    w0 = h0 > h_dry
-                    sig = max(sig, signal_speed(q_start[HU, j, i] / h0 if w0 else 0.0,
-                                                q_start[HV, j, i] / h0 if w0 else 0.0,
-                                                aux[GZ, j, i], h0 if w0 else 0.0, c_fac))
-                mx, my = speed_limit(mx, my, h, sig + dt * P[j, PGBED, i])
-            qn[H, j, i] = h
-            qn[HU, j, i] = mx
-            qn[HV, j, i] = my
+                    hh = h0H[i]
+                    w0 = hh > h_dry
+                    sig = max(sig, signal_speed(h0U[i] / hh if w0 else 0.0, h0V[i] / hh if w0 else 0.0, Pj[PGZ, i],
+                                                hh if w0 else 0.0, c_fac))
+                mx, my = speed_limit(mx, my, h, sig + lift)
+            mx = mx if wet else 0.0
+            my = my if wet else 0.0
+            qnH[i] = h if fluid else qnH[i]      # a wall keeps its state
+            qnU[i] = mx if fluid else qnU[i]
+            qnV[i] = my if fluid else qnV[i]
             if tracer:
-                qn[HL, j, i] = hl
+                qnL[i] = hl if fluid else qnL[i]
+            area = Pj[PAREA, i]
             thick = h > h_film
-            if mx != 0.0 or my != 0.0:
-                moving_vol += h * P[j, PAREA, i]
-                if thick:
-                    moving = 1.0
-                    ke += 0.5 * (mx * mx + my * my) / h * P[j, PAREA, i]
-            if h != q_start[H, j, i] and (thick or q_start[H, j, i] > h_film):
-                changed = 1.0
-            if h > 0.0:
-                ilo = min(ilo, i)
-                ihi = max(ihi, i)
+            mov = fluid & ((mx != 0.0) | (my != 0.0))
+            hmin = min(hmin, h if fluid else np.inf)
+            clipped -= hraw * area if fluid & clip else 0.0
+            moving_vol += h * area if mov else 0.0
+            moving |= mov & thick
+            ke += 0.5 * (mx * mx + my * my) / h * area if mov & thick else 0.0
+            hst = h0H[i]
+            changed |= fluid & (h != hst) & (thick | (hst > h_film))
+            full = fluid & (h > 0.0)
+            ilo = min(ilo, np.int64(i) if full else nx)
+            ihi = max(ihi, np.int64(i) if full else -1)
         stats[j, ST_HMIN] = hmin
-        stats[j, ST_MOVING] = moving
-        stats[j, ST_CHANGED] = changed
+        stats[j, ST_MOVING] = 1.0 if moving else 0.0
+        stats[j, ST_CHANGED] = 1.0 if changed else 0.0
         stats[j, ST_KE] = ke
         stats[j, ST_MOVING_VOL] = moving_vol
         stats[j, ST_ILO] = ilo

@@ -253,7 +253,7 @@ class SecondOrder(_Stepper):
     def _update(self, q0, qs, qn, a, dt, box, sources: bool, x: bool = True, y: bool = True) -> bool:
         s, p = self.setup, self
         j0, j1, i0, i1 = box
-        update(q0, qs, qn, self.state.q, a, dt, p.F, p.G, s.aux, s.fx, s.fy, s.wall, self.state.lam,
+        update(q0, qs, qn, self.state.q, a, dt, p.F, p.G, s.aux, s.fx, s.fy, self.state.lam,
                self.state.kap, p.kg, p.P, s.tanphi, s.sin_phi_int, s.visc, s.turb, s.h_dry, s.h_tol, s.h_film,
                sources, s.do_y, s.curvature, s.transverse, s.tracer, max(1.0, s.k_pass), j0, j1, i0, i1, p.stats,
                x, y)
