@@ -89,24 +89,35 @@ def step_floor(d: float, g: float, bound: float, cfl: float, h_max: float, k_pas
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
-def scan(q, h_dry, limit, j0, j1, i0, i1):
-    """(non-finite values, smallest depth, cells deeper than ``h_dry`` faster than ``limit``) over the box; the
-    speed is compared as ``|m|^2 > (limit h)^2``, without a root or a division in every cell."""
+def scan(q, h_dry, h_tol, limit, j0, j1, i0, i1):
+    """(non-finite values, depths below ``-h_tol``, cells deeper than ``h_dry`` faster than ``limit``) over the
+    box.  Counts only, each a loop along a row of one field, so that the compiler vectorises them (a running
+    minimum of floats would not be); the speed is compared as ``|m|^2 > (limit h)^2``, without a root or a
+    division in every cell."""
     nq = q.shape[0]
     bad = 0
-    hmin = math.inf
+    neg = 0
     fast = 0
     for jj in prange(j1 - j0):
         j = j0 + jj
+        nb = 0
+        for k in range(nq):
+            row = q[k, j]
+            for ii in range(i1 - i0):
+                nb += 0 if math.isfinite(row[np.uint64(i0 + ii)]) else 1
+        h, mx, my = q[H, j], q[HU, j], q[HV, j]
+        nn = 0
+        nf = 0
         for ii in range(i1 - i0):
-            i = i0 + ii
-            for k in range(nq):
-                bad += 0 if math.isfinite(q[k, j, i]) else 1
-            h = q[H, j, i]
-            hmin = min(hmin, h)
-            lim = limit * h
-            fast += 1 if (h > h_dry) & (q[HU, j, i] ** 2 + q[HV, j, i] ** 2 > lim * lim) else 0
-    return bad, hmin, fast
+            i = np.uint64(i0 + ii)      # unsigned: no test for a negative index, which blocks vectorisation
+            hi = h[i]
+            lim = limit * hi
+            nn += 1 if hi < -h_tol else 0
+            nf += 1 if (hi > h_dry) & (mx[i] * mx[i] + my[i] * my[i] > lim * lim) else 0
+        bad += nb
+        neg += nn
+        fast += nf
+    return bad, neg, fast
 
 
 class Health:
@@ -137,16 +148,17 @@ class Health:
                                           f"1000x the bound {self.bound:.4g} m/s)")
         j0, j1, i0, i1 = box
         limit = self.bound + float(self.terrain.g) * t
-        bad, hmin, fast = scan(q, self.h_dry, limit, j0, j1, i0, i1)
-        if bad == 0 and hmin >= -self.h_tol and fast == 0:
+        bad, neg, fast = scan(q, self.h_dry, self.h_tol, limit, j0, j1, i0, i1)
+        if bad == 0 and neg == 0 and fast == 0:
             return
         sub = q[:, j0:j1, i0:i1]
         if bad:
             k, j, i = np.argwhere(~np.isfinite(sub))[0]
             self._fail("finite state", step, t, j0 + j, i0 + i, sub[k, j, i], math.nan,
                        f"component {k} of the state is {sub[k, j, i]!r} ({bad} values not finite)")
-        if hmin < -self.h_tol:
+        if neg:
             j, i = np.unravel_index(np.argmin(sub[H]), sub[H].shape)
+            hmin = float(sub[H, j, i])
             self._fail("positivity", step, t, j0 + j, i0 + i, hmin, 0.0, f"depth {hmin:.3g} m < 0")
         h = sub[H]
         with np.errstate(invalid="ignore", divide="ignore"):

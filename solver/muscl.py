@@ -94,6 +94,17 @@ def cell_coefficients(q, aux, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, k
         return
     kfix = k_act if mode == MODE_ACTIVE else (k_pass if mode == MODE_PASSIVE else 1.0)
     switching = mode == MODE_SWITCHING
+    if not switching:
+        # a fixed mode gives every cell its k, a strain to relax over or not: no neighbour is read
+        for jj in prange(j1 - j0):
+            j = np.int64(j0 + jj)
+            Pj = P[j]
+            for ii in range(i1 - i0):
+                i = _u(i0 + ii)
+                kap[j, i] = kfix
+                kg[j, i] = wave_coefficient(kfix, Pj[PLAM, i], Pj[PGZ, i])
+                Pj[PKG, i] = kg[j, i]
+        return
     lo = max(i0, 1)
     m = max(min(i1, nx - 1) - lo, 0)
     for jj in prange(j1 - j0):

@@ -82,11 +82,17 @@ class State:
 
 
 def make_setup(scene: Scene, material: Material, order: int = 1, h_dry: float | None = None,
-               tracer: bool = False, transverse: bool | None = None, split: bool = False) -> Setup:
+               tracer: bool = False, transverse: bool | None = None, split: bool = False,
+               lam_fixed: bool = False) -> Setup:
     """The fixed part of a run of ``scene`` with ``material``; ``tracer``: λ is carried with the flow;
     ``transverse``: the transverse-shear source (None: wherever the grid has more than one row; False for models
     without it, as the dilatancy model's κ = 1 momentum equations); ``split``: dimensionally split second-order
-    steps (order 2 only)."""
+    steps (order 2 only); ``lam_fixed``: λ stays λ0 for the whole run (no pore-pressure process).
+
+    A mixture fluidized throughout (``lam_fixed`` and λ0 = 1) has no effective stress anywhere: the wave
+    coefficient ``((1 - λ) k + λ) g_z`` is g_z whatever k is, and transverse shear, proportional to the gradient of
+    ``(1 - λ) g_z h``, is zero.  Such a run takes k = 1 (the isotropic mode, which reads no neighbour) and no
+    transverse shear, which changes no result: the equations are plain shallow water."""
     t = scene.terrain
     ny, nx = t.shape
     hmax = float(scene.depth.max()) if scene.depth.size else 0.0
@@ -101,16 +107,19 @@ def make_setup(scene: Scene, material: Material, order: int = 1, h_dry: float | 
     if split and order != 2:
         raise ValueError("split = True needs order = 2: the first-order row sweep is unsplit")
     k_act, k_pass = material.k_act_pass
+    fluidized = bool(lam_fixed) and material.lambda0 == 1.0
     e = scene.edges
     return Setup(
         aux=t.aux, fx=t.fx, fy=t.fy, wall=scene.walls.astype(np.uint8),
         open_x=(e["x_lo"] == "open", e["x_hi"] == "open"), open_y=(e["y_lo"] == "open", e["y_hi"] == "open"),
-        k_act=k_act, k_pass=k_pass, mode=EARTH_PRESSURE_MODES[material.stress_mode],
+        k_act=k_act, k_pass=k_pass,
+        mode=EARTH_PRESSURE_MODES["isotropic" if fluidized else material.stress_mode],
         tanphi=math.tan(math.radians(material.phi_bed)), sin_phi_int=math.sin(math.radians(material.phi_int)),
         visc=material.viscous_coefficient, turb=material.turbulence(t.g), h_dry=float(h_dry),
         h_tol=1e-12 * max(hmax, 1e-300), h_film=material.grain_diameter,
         k_strain=material.k_strain, do_y=ny > 1, curvature=t.curved,
-        transverse=ny > 1 and material.internal_friction and (transverse is None or bool(transverse)),
+        transverse=(ny > 1 and material.internal_friction and not fluidized
+                    and (transverse is None or bool(transverse))),
         tracer=bool(tracer),
         order=order, margin=2 + (order == 2), split=bool(split))
 

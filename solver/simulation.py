@@ -255,7 +255,7 @@ def simulate(scene: Scene, material: Material, t_end: float, order: int = 1, cfl
     if dilatant:
         material = pore_pressure.kernel_material(material)
     setup = make_setup(scene, material, order, h_dry, tracer=pore.tracer, transverse=False if dilatant else None,
-                       split=split)
+                       split=split, lam_fixed=pore.name is None and not dilatant)
     state = initial_state(scene, material, setup)
     pore.start(state)
     stepper = make_stepper(setup, state, cfl, keep_mass_flux=pore.keep_mass_flux)
