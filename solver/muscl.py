@@ -426,6 +426,49 @@ def _balance(Fj, Gs, Gn, Lw, Le, Ls, Ln, i, ps, flux_x, flux_y, tracer):
 
 
 
+@njit(fastmath={"nnan", "nsz", "reassoc"}, **_JIT)
+def _row_stats(hn, mxn, myn, h_start, Pj, i0, m, h_film, clipped, out):
+    """The statistics of one updated row of cells ``i0 .. i0+m-1`` (the ``ST_*`` columns of :mod:`solver.state`,
+    into ``out``; walls left out): least depth, any momentum, any depth changed against ``h_start`` and the
+    kinetic energy per unit density (of cells thicker than ``h_film``), the moving volume, first and last column
+    with mass, and the ``clipped`` volume the update counted.  One loop of sums and minima, which fastmath lets
+    vectorise (the order of the sums is not the cells'), and two scans from the ends for the columns with mass."""
+    hmin = np.inf
+    moving = 0.0
+    changed = 0.0
+    ke = 0.0
+    moving_vol = 0.0
+    for n in range(m):
+        i = _u(i0 + n)
+        fluid = Pj[PWALL, i] == 0.0
+        h = hn[i]
+        mx = mxn[i]
+        my = myn[i]
+        hmin = min(hmin, h if fluid else np.inf)
+        mov = fluid & ((mx != 0.0) | (my != 0.0))
+        thick = h > h_film
+        area = Pj[PAREA, i]
+        h0 = h_start[i]
+        moving += 1.0 if mov & thick else 0.0
+        changed += 1.0 if fluid & (h != h0) & (thick | (h0 > h_film)) else 0.0
+        ke += 0.5 * (mx * mx + my * my) / (h if mov else 1.0) * area if mov & thick else 0.0
+        moving_vol += h * area if mov else 0.0
+    lo = 0
+    while lo < m and not (hn[_u(i0 + lo)] > 0.0 and Pj[PWALL, _u(i0 + lo)] == 0.0):
+        lo += 1
+    hi = m - 1
+    while hi >= lo and not (hn[_u(i0 + hi)] > 0.0 and Pj[PWALL, _u(i0 + hi)] == 0.0):
+        hi -= 1
+    out[ST_HMIN] = hmin
+    out[ST_MOVING] = moving > 0.0
+    out[ST_CHANGED] = changed > 0.0
+    out[ST_KE] = ke
+    out[ST_MOVING_VOL] = moving_vol
+    out[ST_ILO] = i0 + lo if lo < m else len(hn)
+    out[ST_IHI] = i0 + hi if lo < m else -1
+    out[ST_CLIPPED] = clipped
+
+
 @njit(parallel=True, **_JIT)
 def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanphi, sin_phi_int, visc, turb,
            h_dry, h_tol, h_film, sources, do_y, curvature, transverse, tracer, c_fac, j0, j1, i0, i1, stats,
@@ -477,13 +520,6 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
         kgj = kg[j]
         lamj = lam[j]
         kapj = kap[j]
-        hmin = np.inf
-        moving = False
-        changed = False
-        ke = 0.0
-        moving_vol = 0.0
-        ilo = nx
-        ihi = -1
         clipped = 0.0
         for ii in range(i1 - i0):
             i = _u(i0 + ii)
@@ -506,10 +542,10 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
                 my = a * q0V[i] + b * my
                 if tracer:
                     hl = a * q0L[i] + b * hl
-            clip = (h < 0.0) & (h > -h_tol)
-            hraw = h
-            h = 0.0 if clip else h
-            hl = 0.0 if clip else hl
+            if (h < 0.0) & (h > -h_tol) & fluid:     # round-off of a cell that drained exactly
+                clipped -= h * Pj[PAREA, i]
+                h = 0.0
+                hl = 0.0
             wet = h > h_dry
             if sources:
                 sx = gravity_along_bed(mx, Pj[PGX, i], h, dt)
@@ -566,24 +602,4 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
             qnV[i] = my if fluid else qnV[i]
             if tracer:
                 qnL[i] = hl if fluid else qnL[i]
-            area = Pj[PAREA, i]
-            thick = h > h_film
-            mov = fluid & ((mx != 0.0) | (my != 0.0))
-            hmin = min(hmin, h if fluid else np.inf)
-            clipped -= hraw * area if fluid & clip else 0.0
-            moving_vol += h * area if mov else 0.0
-            moving |= mov & thick
-            ke += 0.5 * (mx * mx + my * my) / h * area if mov & thick else 0.0
-            hst = h0H[i]
-            changed |= fluid & (h != hst) & (thick | (hst > h_film))
-            full = fluid & (h > 0.0)
-            ilo = min(ilo, np.int64(i) if full else nx)
-            ihi = max(ihi, np.int64(i) if full else -1)
-        stats[j, ST_HMIN] = hmin
-        stats[j, ST_MOVING] = 1.0 if moving else 0.0
-        stats[j, ST_CHANGED] = 1.0 if changed else 0.0
-        stats[j, ST_KE] = ke
-        stats[j, ST_MOVING_VOL] = moving_vol
-        stats[j, ST_ILO] = ilo
-        stats[j, ST_IHI] = ihi
-        stats[j, ST_CLIPPED] = clipped
+        _row_stats(qnH, qnU, qnV, h0H, Pj, i0, i1 - i0, h_film, clipped, stats[j])
