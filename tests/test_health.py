@@ -104,3 +104,28 @@ def test_healthy_runs_pass_and_checks_can_be_switched_off():
     assert np.array_equal(a.depth, b.depth) and a.steps == b.steps        # the checks change nothing they pass
     assert isinstance(InstabilityError("x", 1, 0.0), FloatingPointError)  # old `except FloatingPointError` still holds
     assert solver.InstabilityError is InstabilityError
+
+
+def test_the_scan_counts_what_numpy_counts_inside_the_box_only():
+    """:func:`solver.health.scan` counts non-finite values, depths below ``-h_tol`` and wet cells faster than the
+    limit over the box, as NumPy counts them on the box's slice; what lies outside the box is not counted."""
+    from solver.health import scan
+    rng = np.random.default_rng(5)
+    q = np.zeros((4, 30, 41))
+    q[H] = rng.uniform(0.0, 1.0, size=q[H].shape)
+    q[HU] = rng.normal(size=q[H].shape) * 3.0
+    q[2] = rng.normal(size=q[H].shape) * 3.0
+    q[H][rng.uniform(size=q[H].shape) < 0.1] = -1e-3
+    q[H][rng.uniform(size=q[H].shape) < 0.1] = 1e-9                  # below h_dry: never counted as fast
+    for k in range(4):
+        q[k][rng.uniform(size=q[H].shape) < 0.02] = rng.choice([math.nan, math.inf, -math.inf])
+    h_dry, h_tol, limit = 1e-6, 1e-12, 4.0
+    for box in ((0, 30, 0, 41), (3, 17, 5, 40), (10, 11, 0, 1)):
+        j0, j1, i0, i1 = box
+        s = q[:, j0:j1, i0:i1]
+        with np.errstate(invalid="ignore"):
+            fast = (s[H] > h_dry) & (s[HU] ** 2 + s[2] ** 2 > (limit * s[H]) ** 2)
+            expect = (int((~np.isfinite(s)).sum()), int((s[H] < -h_tol).sum()), int(fast.sum()))
+        assert scan(q, h_dry, h_tol, limit, *box) == expect
+        if box == (0, 30, 0, 41):
+            assert min(expect) > 0                  # each count has something to count

@@ -6,13 +6,16 @@ Truths: a uniform layer on an infinite plane under Voellmy resistance accelerate
 at ``a``.  A Coulomb material is the mixture with k = 1 and no internal friction terms, whatever phi_int says.
 """
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 from solver import Material, Scene, Terrain, simulate
-from solver.plan import make_setup
+from solver.plan import initial_state, make_setup
+from solver.state import MODE_ISOTROPIC, MODE_SWITCHING
+from solver.steppers import SecondOrder
 
 THETA, PHI, XI, H0, G = 35.0, 20.0, 500.0, 1.0, 9.81
 
@@ -94,3 +97,34 @@ def test_bad_rheology_parameters_are_refused_by_name():
         Material(rheology="bingham")
     with pytest.raises(ValueError, match="earth_pressure = 'passive' needs rheology = 'mixture'"):
         Material(rheology="voellmy", earth_pressure="passive")
+
+
+@pytest.mark.parametrize("split", [False, True])
+def test_a_mixture_fluidized_throughout_runs_as_plain_shallow_water(split):
+    """At λ = 1 the wave coefficient ``((1 - λ) k + λ) g_z`` is g_z whatever k is, and transverse shear, which
+    scales with the gradient of ``(1 - λ) g_z h``, is zero.  So the setup that :func:`solver.simulate` makes when λ
+    stays 1 (``lam_fixed``: k = 1 by the isotropic mode, no transverse shear) steps bit for bit as the one with
+    switching k and transverse shear, on a bumpy bed where k switches; with λ0 below 1 both stay on."""
+    rng = np.random.default_rng(3)
+    z = np.linspace(0.0, -1.0, 30)[None, :] + 0.05 * rng.normal(size=(24, 30))
+    t = Terrain.from_dem(z, dx=0.1)
+    yy, xx = np.meshgrid(t.y, t.x, indexing="ij")
+    sc = Scene(t, np.where(np.hypot(xx - 1.0, yy - 1.2) < 0.5, 0.2, 0.0))
+    mat = Material(phi_bed=20.0, phi_int=35.0, lambda0=1.0)
+    full = make_setup(sc, mat, 2, split=split)
+    fast = make_setup(sc, mat, 2, split=split, lam_fixed=True)
+    assert (full.mode, full.transverse) == (MODE_SWITCHING, True)
+    assert (fast.mode, fast.transverse) == (MODE_ISOTROPIC, False)
+    runs = []
+    for setup in (full, fast):
+        state = initial_state(sc, mat, setup)
+        stepper = SecondOrder(setup, state)
+        box = (0, t.shape[0], 0, t.shape[1])
+        for _ in range(40):
+            stepper.step(box, 1.0)
+        runs.append((state.q.copy(), state.kap.copy()))
+    k = runs[0][1]
+    assert (k < 0.9).any() and (k > 1.1).any()      # in the full run k did switch, to active and to passive
+    np.testing.assert_array_equal(runs[0][0], runs[1][0])
+    partly = make_setup(sc, dataclasses.replace(mat, lambda0=0.9), 2, split=split, lam_fixed=True)
+    assert (partly.mode, partly.transverse) == (MODE_SWITCHING, True)
