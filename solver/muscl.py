@@ -488,11 +488,12 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
     :mod:`solver.sources`; transverse shear takes the gradients of the stage state ``qs`` (packed in ``P`` by
     :func:`cell_coefficients`).  Walls are read from ``P[PWALL]`` and keep their state.
 
-    One loop a row, in select form except for two shortcuts that give exactly what the full form gives: the
-    speed limit loads the neighbours' dry-front speeds only for a cell faster than its own (the bound is at least
-    that, and few cells come near it), and the stopping impulse runs only where something resists (with no
-    friction and no drag it is the identity).  The loop does not vectorise (it reads too many arrays for the
-    compiler's alias checks), so a rarely taken branch costs less here than a division always made.
+    One loop a row over the cells, then their statistics in a second (:func:`_row_stats`).  The first is in
+    select form except for two shortcuts that give exactly what the full form gives: the speed limit loads the
+    neighbours' dry-front speeds only for a cell faster than its own (the bound is at least that, and few cells
+    come near it), and the stopping impulse runs only where something resists (with no friction and no drag it
+    is the identity).  That loop does not vectorise (it reads too many arrays for the compiler's alias checks),
+    so a rarely taken branch costs less there than a division always made.
 
     Writes per-row statistics into ``stats`` (the ``ST_*`` columns of :mod:`solver.state`).  Depths within
     ``h_tol`` below zero (round-off of a cell that drains exactly) are set to zero and their volume recorded.
@@ -547,10 +548,11 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
                 h = 0.0
                 hl = 0.0
             wet = h > h_dry
-            if sources:
+            if sources:     # computed for dry cells too, and discarded below
                 sx = gravity_along_bed(mx, Pj[PGX, i], h, dt)
                 sy = gravity_along_bed(my, Pj[PGY, i], h, dt)
                 if transverse:
+                    # central differences of the stage state (one-sided next to walls and edges)
                     pc = Pj[PSTRESS, i]
                     band = Pj[PBAND, i]
                     if do_y:
@@ -569,6 +571,7 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
                     ve = Pj[PV, ie] if okE else Pj[PV, i]
                     vw = Pj[PV, iw] if okW else Pj[PV, i]
                     sy = transverse_shear(sy, dt, sin_phi_int, kapj[i], h, abs(pe - pw) * Pj[PIDX, i], ve - vw, band)
+                # the reaction of walls and held faces first: friction resists only what they leave
                 sx, sy = no_penetration(sx, sy, Fj[FC, i], Fj[FC, i + _u(1)], Gs[FC, i] if do_y else 0.0,
                                         Gn[FC, i] if do_y else 0.0)
                 m = math.sqrt(sx * sx + sy * sy)
