@@ -92,28 +92,29 @@ def hancock(h, un, ut, sh, su, sv, kg, nu):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
-def face_states(hLL, uLL, vLL, hL, unL, utL, kgL, hR, unR, utR, kgR, hRR, uRR, vRR, nu):
-    """The MUSCL states ``(h, u_n, u_t)`` on either side of the face between cells L and R (their outer
-    neighbours LL and RR, or the cells themselves next to a wall or edge): each cell's slopes limited by minmod,
-    or with ``nu = dt / (2 dx) > 0`` by MC and the cell advanced half a step (:func:`hancock`); returns
-    ``(h, u_n, u_t)`` of L's right face, then of R's left face."""
+def cell_face_states(hW, uW, vW, h, un, ut, hE, uE, vE, kg, nu):
+    """The MUSCL states ``(h, u_n, u_t)`` of one cell at its low face, then at its high face, from its neighbours
+    below (W) and above (E) along the normal (the cell itself standing in for one beyond a wall or edge): its
+    slopes limited by minmod, or with ``nu = dt / (2 dx) > 0`` (``dx`` the cell's own width) by MC and the cell
+    advanced half a step (:func:`hancock`), the states being the cell's ``-+`` half its slopes."""
     sharp = nu > 0.0
-    dh = hR - hL
-    du = unR - unL
-    dv = utR - utL
-    shL = limited(hL - hLL, dh, sharp)
-    suL = limited(unL - uLL, du, sharp)
-    svL = limited(utL - vLL, dv, sharp)
-    shR = limited(dh, hRR - hR, sharp)
-    suR = limited(du, uRR - unR, sharp)
-    svR = limited(dv, vRR - utR, sharp)
-    hLs, uLs, vLs = hL, unL, utL
-    hRs, uRs, vRs = hR, unR, utR
+    sh = limited(h - hW, hE - h, sharp)
+    su = limited(un - uW, uE - un, sharp)
+    sv = limited(ut - vW, vE - ut, sharp)
+    hs, us, vs = h, un, ut
     if sharp:
-        hLs, uLs, vLs = hancock(hL, unL, utL, shL, suL, svL, kgL, nu)
-        hRs, uRs, vRs = hancock(hR, unR, utR, shR, suR, svR, kgR, nu)
-    return (hLs + 0.5 * shL, uLs + 0.5 * suL, vLs + 0.5 * svL,
-            hRs - 0.5 * shR, uRs - 0.5 * suR, vRs - 0.5 * svR)
+        hs, us, vs = hancock(h, un, ut, sh, su, sv, kg, nu)
+    return hs - 0.5 * sh, us - 0.5 * su, vs - 0.5 * sv, hs + 0.5 * sh, us + 0.5 * su, vs + 0.5 * sv
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def face_states(hLL, uLL, vLL, hL, unL, utL, kgL, hR, unR, utR, kgR, hRR, uRR, vRR, nuL, nuR):
+    """The MUSCL states ``(h, u_n, u_t)`` on either side of the face between cells L and R (their outer
+    neighbours LL and RR, or the cells themselves next to a wall or edge), each cell's by
+    :func:`cell_face_states` with its own ``nu``: ``(h, u_n, u_t)`` of L's right face, then of R's left face."""
+    _, _, _, hLf, uLf, vLf = cell_face_states(hLL, uLL, vLL, hL, unL, utL, hR, unR, utR, kgL, nuL)
+    hRf, uRf, vRf, _, _, _ = cell_face_states(hL, unL, utL, hR, unR, utR, hRR, uRR, vRR, kgR, nuR)
+    return hLf, uLf, vLf, hRf, uRf, vRf
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -186,7 +187,7 @@ def held_flux(kind, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
 @njit(inline="always", cache=True, error_model="numpy")
 def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
               inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
-              dist, open_lo, open_hi, second, reuse_held, was_held, h_dry, nu=0.0):
+              dist, open_lo, open_hi, second, reuse_held, was_held, h_dry, nu):
     """Flux through one face in the face's normal (n) / tangential (t) frame.
 
     Each side is a fluid cell (``inL``, ``inR``) or a wall / the domain edge.  Between two fluid cells: the static
@@ -195,12 +196,12 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
     outer neighbours, equal to the cells themselves next to a wall or edge).  Next to a wall: the mirror state;
     at an open edge where the flow leaves: a copy of the cell (outflow only, nothing ever comes in).
     ``fric`` holds ``(1 - lambda) tan(phi_bed) g_z`` and ``gn`` the gravity along the face normal.
-    ``nu > 0`` (second order only): MUSCL-Hancock face states, each cell's reconstruction, limited by the
-    monotonised central limiter (:func:`mc`, sharper than minmod and still no face depth below the smaller
-    neighbour), advanced half a step by the primitive form of the 1-D equations along the normal
-    (:func:`hancock`, ``nu = dt / (2 dx)``), the face states being the advanced state ``+- dh/2`` and so on; a
-    cell whose advanced depth would be negative at either of its faces keeps its limited states unadvanced (a dry
-    front).  Sources are left to the source step.
+    ``nu = (nu_L, nu_R) > 0`` (second order only; a pair, since numba cannot inline a call of more than 30
+    arguments): MUSCL-Hancock face states, each cell's reconstruction, limited by the monotonised central limiter
+    (:func:`mc`, sharper than minmod and still no face depth below the smaller neighbour), advanced half a step by
+    the primitive form of the 1-D equations along the normal (:func:`hancock`, ``nu = dt / (2 dx)`` with the
+    cell's own width dx), the face states being the advanced state ``+- dh/2`` and so on; a cell whose advanced
+    depth would be negative at either of its faces keeps its limited states unadvanced (a dry front).  Sources are left to the source step.
     Returns ``(F_h, F_n, F_t, F_lambda, closed, s_max, held)``: ``closed`` is 1 where the face carries no mass
     (a wall or a held face; see :func:`solver.sources.no_penetration`) and ``held``
     one of ``NOT_HELD``, ``HELD_*``.
@@ -222,7 +223,7 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
             return fh, fn, ft, fl, 1.0 if contact else 0.0, s, hold
         if second:
             hLf, uLf, vLf, hRf, uRf, vRf = face_states(hLL, uLL, vLL, hL, unL, utL, kgL,
-                                                       hR, unR, utR, kgR, hRR, uRR, vRR, nu)
+                                                       hR, unR, utR, kgR, hRR, uRR, vRR, nu[0], nu[1])
             fh, fn, ft, fl, s = hllc(hLf, uLf, vLf, lamL, kgL, hRf, uRf, vRf, lamR, kgR, h_dry)
         else:
             fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)

@@ -9,7 +9,8 @@ One stage of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3) is
    :func:`solver.faces.face_flux` with minmod-limited face states: the static Coulomb hold, HLLC, reflective walls
    and outflow-only edges; each returns per row the largest ``|S| L / A`` that sets the time step.  A row of faces
    runs in two passes, as the first-order row sweep does: a vector pass in select form (:func:`_vector_face`,
-   reading one array, the packed cells ``P``) over the faces with two grid cells on either side, and
+   reading one array, the packed cells ``P``, into which :func:`_cell_states` first writes every cell's face
+   states, each cell reconstructed once for both its faces) over the faces with two grid cells on either side, and
    ``face_flux`` itself over what that pass leaves (walls, edges, held faces).  Which faces are held is decided
    once per step, from the state at its start (``held``), and reused by the second stage, so an intermediate
    stage cannot unlock a deposit that the step began with at rest;
@@ -37,7 +38,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .faces import face_flux, face_hold, face_states, one_side_hold, rest_hold_of
+from .faces import cell_face_states, face_flux, face_hold, one_side_hold, rest_hold_of
 from .riemann import face_balance, hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
@@ -45,10 +46,12 @@ from .sources import (basal_coulomb, centripetal_load, dead_band, effective_norm
                       turbulent_drag, wave_coefficient)
 from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
                     MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NOT_HELD, PAREA, PBAND, PGBED, PGX, PGY, PGZ,
-                    PH, PIDX, PIDY, PINVA, PKG, PLAM, PSIG, PSTRESS, PU, PV, PWALL, ST_CHANGED, ST_CLIPPED, ST_HMIN,
-                    ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL)
+                    PH, PHI_H, PHI_N, PHI_T, PIDX, PIDY, PINVA, PKG, PLAM, PLO_H, PLO_N, PLO_T, PSIG, PSTRESS, PU,
+                    PV, PWALL, PWX, PWY, ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_IHI, ST_ILO, ST_KE, ST_MOVING,
+                    ST_MOVING_VOL)
 
 _u = np.uint64      # an unsigned index: numba then tests no negative index, which blocks vectorisation
+_UNDECIDED = 255     # a hold the vector pass of x_holds / y_holds leaves to the scalar one
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -73,23 +76,30 @@ def cell_coefficients(q, aux, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, k
     # velocities first (one division per cell), so that the divergence below divides nothing; over the box and two
     # cells beyond it, which the faces at its edges read (those are dry, and must read as dry)
     ja, jb, ia, ib = max(j0 - 2, 0), min(j1 + 2, ny), max(i0 - 2, 0), min(i1 + 2, nx)
+    c_fac = max(1.0, k_pass)
     for jj in prange(jb - ja):
         j = np.int64(ja + jj)
+        # row views and unsigned columns, so that the loop vectorises (gravity from the static copy in P)
+        Pj = P[j]
+        hj, mxj, myj, lamj = q[H, j], q[HU, j], q[HV, j], lam[j]
+        uj, vj = vel[0, j], vel[1, j]
         for ii in range(ib - ia):
-            i = np.int64(ia + ii)
-            h = q[H, j, i]
+            i = _u(ia + ii)
+            h = hj[i]
             wet = h > h_dry
-            u = q[HU, j, i] / h if wet else 0.0
-            v = q[HV, j, i] / h if wet else 0.0
-            vel[0, j, i] = u
-            vel[1, j, i] = v
-            P[j, PU, i] = u
-            P[j, PV, i] = v
-            P[j, PSTRESS, i] = effective_normal_stress(lam[j, i], aux[GZ, j, i], h)
-            P[j, PBAND, i] = dead_band(u, v, aux[GZ, j, i], h)
-            P[j, PSIG, i] = signal_speed(u, v, aux[GZ, j, i], h if wet else 0.0, max(1.0, k_pass))
-            P[j, PH, i] = h
-            P[j, PLAM, i] = lam[j, i]
+            u = mxj[i] / h if wet else 0.0
+            v = myj[i] / h if wet else 0.0
+            gz = Pj[PGZ, i]
+            lm = lamj[i]
+            uj[i] = u
+            vj[i] = v
+            Pj[PU, i] = u
+            Pj[PV, i] = v
+            Pj[PSTRESS, i] = effective_normal_stress(lm, gz, h)
+            Pj[PBAND, i] = dead_band(u, v, gz, h)
+            Pj[PSIG, i] = signal_speed(u, v, gz, h if wet else 0.0, c_fac)
+            Pj[PH, i] = h
+            Pj[PLAM, i] = lm
     if keep_k:
         return
     kfix = k_act if mode == MODE_ACTIVE else (k_pass if mode == MODE_PASSIVE else 1.0)
@@ -180,22 +190,26 @@ def _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, 
 
 @njit(inline="always", **_JIT)
 def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, outL, jLL, iLL, outR, jRR, iRR,
-          length, dist, open_lo, open_hi, reuse_held, was_held, half_dt):
+          length, dist, open_lo, open_hi, reuse_held, was_held, half_dt, P, width):
     """The flux through the face between cells (jL, iL) and (jR, iR), by :func:`solver.faces.face_flux` with MUSCL
     face states; ``n`` is the index of the normal velocity in ``vel`` (0: x faces, 1: y faces), ``g`` that of the
     gravity along the normal in ``aux``; ``inL``/``inR``: the cells are fluid; ``outL``/``outR``: their outer
     neighbours (jLL, iLL) / (jRR, iRR) are fluid (else the cells stand in for them).  ``half_dt``: 0 for MUSCL
-    face states, > 0 for MUSCL-Hancock states advanced by half_dt, < 0 for first-order states (the cells').
+    face states, > 0 for MUSCL-Hancock states advanced by half_dt, < 0 for first-order states (the cells'); a
+    cell's width along the normal is the row ``width`` of the packed cells ``P`` (``PWX``, ``PWY``).
     Returns ``(F_h, F_n, F_t, F_lambda, closed, |S| L/A, held)``."""
     hL = unL = utL = lamL = kgL = gnL = fricL = 0.0
     hR = unR = utR = lamR = kgR = gnR = fricR = 0.0
     w = 0.0
+    nuL = nuR = 0.0
     if inL:
         hL, unL, utL, lamL, kgL, gnL, fricL = _cell(q, vel, kg, lam, aux, tanphi, n, g, jL, iL)
         w = aux[INVA, jL, iL]
+        nuL = half_dt / P[jL, width, iL] if half_dt > 0.0 else 0.0
     if inR:
         hR, unR, utR, lamR, kgR, gnR, fricR = _cell(q, vel, kg, lam, aux, tanphi, n, g, jR, iR)
         w = max(w, aux[INVA, jR, iR])
+        nuR = half_dt / P[jR, width, iR] if half_dt > 0.0 else 0.0
     w *= length
     hLL, uLL, vLL, hRR, uRR, vRR = hL, unL, utL, hR, unR, utR
     if outL:
@@ -205,8 +219,7 @@ def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, o
     fh, fn, ft, fl, fc, s, hold = face_flux(
         inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
         inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
-        dist, open_lo, open_hi, half_dt >= 0.0, reuse_held, was_held, h_dry,
-        half_dt / dist if half_dt > 0.0 else 0.0)
+        dist, open_lo, open_hi, half_dt >= 0.0, reuse_held, was_held, h_dry, (nuL, nuR))
     return fh, fn, ft, fl, fc, s * w, hold
 
 
@@ -221,31 +234,47 @@ def _put(Y, k, fh, fn, ft, fl, fc):
 
 
 @njit(inline="always", **_JIT)
-def _vector_face(PLL, iLL, PL, iL, PR, iR, PRR, iRR, un, ut, gn, length, dist, tanphi, h_dry, half_dt, decide,
-                 was_held):
-    """The flux through the face between cell ``iL`` of the packed row ``PL`` and cell ``iR`` of ``PR`` (their
-    outer neighbours ``iLL`` of ``PLL``, ``iRR`` of ``PRR``; ``un``/``ut``/``gn`` the rows of the normal and
-    tangential velocity and of the gravity along the normal), in select form for the vector pass: MUSCL face
-    states (MC and :func:`solver.faces.hancock` if ``half_dt > 0``, minmod if 0), :func:`solver.riemann.hllc_select`
-    and the hold that :func:`solver.faces.face_flux` would decide (``decide``) or ``was_held``.  Returns
-    ``(F_h, F_n, F_t, F_lambda, |S| L/A, hold, ordinary)``: a face that is not ``ordinary`` (a wall, or held) is
-    left to the scalar pass."""
+def _cell_states(PW, iw, Pc, i, PE, ie, un, ut, width, half_dt):
+    """The MUSCL states of cell ``i`` of the packed row ``Pc`` at its low and high faces along one direction
+    (:func:`solver.faces.cell_face_states`; ``un``/``ut`` the rows of its normal and tangential velocity, its
+    neighbours below and above cell ``iw`` of ``PW`` and ``ie`` of ``PE``, a wall replaced by the cell itself;
+    ``width`` the row of its width along the normal; ``half_dt`` as :func:`x_fluxes`) into ``PLO_*``, ``PHI_*``:
+    each cell is reconstructed once for both of its faces."""
+    h, u, v = Pc[PH, i], Pc[un, i], Pc[ut, i]
+    inW = PW[PWALL, iw] == 0.0
+    inE = PE[PWALL, ie] == 0.0
+    hW = PW[PH, iw] if inW else h
+    uW = PW[un, iw] if inW else u
+    vW = PW[ut, iw] if inW else v
+    hE = PE[PH, ie] if inE else h
+    uE = PE[un, ie] if inE else u
+    vE = PE[ut, ie] if inE else v
+    nu = half_dt / Pc[width, i] if half_dt > 0.0 else 0.0
+    lo_h, lo_n, lo_t, hi_h, hi_n, hi_t = cell_face_states(hW, uW, vW, h, u, v, hE, uE, vE, Pc[PKG, i], nu)
+    Pc[PLO_H, i] = lo_h
+    Pc[PLO_N, i] = lo_n
+    Pc[PLO_T, i] = lo_t
+    Pc[PHI_H, i] = hi_h
+    Pc[PHI_N, i] = hi_n
+    Pc[PHI_T, i] = hi_t
+
+
+@njit(inline="always", **_JIT)
+def _vector_face(PL, iL, PR, iR, un, ut, gn, length, dist, tanphi, h_dry, decide, was_held):
+    """The flux through the face between cell ``iL`` of the packed row ``PL`` and cell ``iR`` of ``PR`` (``un``/
+    ``ut``/``gn`` the rows of the normal and tangential velocity and of the gravity along the normal), in select
+    form for the vector pass: the cells' MUSCL states at the face, which :func:`_cell_states` wrote,
+    :func:`solver.riemann.hllc_select` and the hold that :func:`solver.faces.face_flux` would decide (``decide``)
+    or ``was_held``.  Returns ``(F_h, F_n, F_t, F_lambda, |S| L/A, hold, ordinary)``: a face that is not
+    ``ordinary`` (a wall, or held) is left to the scalar pass."""
     inL = PL[PWALL, iL] == 0.0
     inR = PR[PWALL, iR] == 0.0
-    outL = PLL[PWALL, iLL] == 0.0
-    outR = PRR[PWALL, iRR] == 0.0
     hL, unL, utL = PL[PH, iL], PL[un, iL], PL[ut, iL]
     hR, unR, utR = PR[PH, iR], PR[un, iR], PR[ut, iR]
-    hLL = PLL[PH, iLL] if outL else hL
-    uLL = PLL[un, iLL] if outL else unL
-    vLL = PLL[ut, iLL] if outL else utL
-    hRR = PRR[PH, iRR] if outR else hR
-    uRR = PRR[un, iRR] if outR else unR
-    vRR = PRR[ut, iRR] if outR else utR
     kgL, lamL = PL[PKG, iL], PL[PLAM, iL]
     kgR, lamR = PR[PKG, iR], PR[PLAM, iR]
-    hLf, uLf, vLf, hRf, uRf, vRf = face_states(hLL, uLL, vLL, hL, unL, utL, kgL, hR, unR, utR, kgR,
-                                               hRR, uRR, vRR, half_dt / dist if half_dt > 0.0 else 0.0)
+    hLf, uLf, vLf = PL[PHI_H, iL], PL[PHI_N, iL], PL[PHI_T, iL]
+    hRf, uRf, vRf = PR[PLO_H, iR], PR[PLO_N, iR], PR[PLO_T, iR]
     hwL = hLf if hLf > h_dry else 0.0
     hwR = hRf if hRf > h_dry else 0.0
     fh, fn, ft, fl, spd = hllc_select(
@@ -279,9 +308,9 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
              held, F, rowmax, half_dt, P):
     """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f); ``half_dt``
     as :func:`_face` (0: MUSCL).  Second order (``half_dt >= 0``) runs in two passes a row: a vector pass
-    (:func:`_vector_face`, reading the packed rows ``P``) over the faces with two grid cells on either side, then
-    :func:`_face` over the faces it left (walls, edges, held faces) and the rest; first order is the scalar pass
-    alone."""
+    (:func:`_vector_face`, reading the packed rows ``P``) over the faces with two grid cells on either side, after
+    a pass that reconstructs each of their cells once (:func:`_cell_states`), then :func:`_face` over the faces it
+    left (walls, edges, held faces) and the rest; first order is the scalar pass alone."""
     nx = q.shape[2]
     vector = half_dt >= 0.0
     lo = max(i0, 2)
@@ -293,11 +322,14 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
         Hj = held[j]
         Lj = fx[LEN, j]
         Dj = fx[DIST, j]
+        # the cells lo-1 .. lo+m-1 on either side of the vector pass's faces
+        for cc in range(m + 1 if m > 0 else 0):
+            c = _u(lo - 1 + cc)
+            _cell_states(Pj, c - _u(1), Pj, c, Pj, c + _u(1), PU, PV, PWX, half_dt)
         for ff in range(max(m, 0)):
             f = _u(lo + ff)
             fh, fn, ft, fl, sw, hold, ordinary = _vector_face(
-                Pj, f - _u(2), Pj, f - _u(1), Pj, f, Pj, f + _u(1), PU, PV, PGX, Lj[f], Dj[f], tanphi, h_dry,
-                half_dt, not reuse_held, Hj[f])
+                Pj, f - _u(1), Pj, f, PU, PV, PGX, Lj[f], Dj[f], tanphi, h_dry, not reuse_held, Hj[f])
             _put_vector(Fj, Hj, f, fh, fn, ft, fl, sw, hold, ordinary)
         smax = 0.0
         for ff in range(i1 + 1 - i0):
@@ -317,7 +349,7 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
                 q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, inL, j, iL, inR, j, iR,
                 iL >= 1 and wall[j, iL - 1] == 0, j, iL - 1, iR + 1 < nx and wall[j, iR + 1] == 0, j, iR + 1,
                 fx[LEN, j, f], fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, reuse_held,
-                np.int64(held[j, f]), half_dt)
+                np.int64(held[j, f]), half_dt, P, PWX)
             held[j, f] = hold
             _put(F[j], f, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
@@ -333,6 +365,18 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
     either side has the vector pass of :func:`x_fluxes` at second order; otherwise as :func:`x_fluxes`.
     """
     ny = q.shape[1]
+    if half_dt >= 0.0:
+        # each cell of the rows on either side of the vector pass's faces (those of rows 2 .. ny-2), reconstructed once
+        ra = max(j0, 2) - 1
+        nr = min(j1, ny - 2) + 1 - ra
+        for rr in prange(max(nr, 0)):
+            r = np.int64(ra + rr)
+            PS = P[r - 1]
+            Pr = P[r]
+            PN = P[r + 1]
+            for ii in range(i1 - i0):
+                i = _u(i0 + ii)
+                _cell_states(PS, i, Pr, i, PN, i, PV, PU, PWY, half_dt)
     for ff in prange(j1 + 1 - j0):
         f = np.int64(j0 + ff)
         jL = f - 1
@@ -340,18 +384,15 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
         Gf = G[f]
         vector = half_dt >= 0.0 and f >= 2 and f <= ny - 2
         if vector:
-            PLL = P[f - 2]
             PL = P[f - 1]
             PR = P[f]
-            PRR = P[f + 1]
             Hf = held[f]
             Lf = fy[LEN, f]
             Df = fy[DIST, f]
             for ii in range(i1 - i0):
                 i = _u(i0 + ii)
                 fh, fn, ft, fl, sw, hold, ordinary = _vector_face(
-                    PLL, i, PL, i, PR, i, PRR, i, PV, PU, PGY, Lf[i], Df[i], tanphi, h_dry, half_dt,
-                    not reuse_held, Hf[i])
+                    PL, i, PR, i, PV, PU, PGY, Lf[i], Df[i], tanphi, h_dry, not reuse_held, Hf[i])
                 _put_vector(Gf, Hf, i, fh, fn, ft, fl, sw, hold, ordinary)
         smax = 0.0
         for ii in range(i1 - i0):
@@ -369,36 +410,80 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
                 q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, inL, jL, i, inR, jR, i,
                 jL >= 1 and wall[jL - 1, i] == 0, jL - 1, i, jR + 1 < ny and wall[jR + 1, i] == 0, jR + 1, i,
                 fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held,
-                np.int64(held[f, i]), half_dt)
+                np.int64(held[f, i]), half_dt, P, PWY)
             held[f, i] = hold
             _put(G[f], i, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
         rowmax[f] = smax
 
 
+@njit(inline="always", **_JIT)
+def _vector_hold(PL, iL, PR, iR, un, ut, gn, dist, tanphi):
+    """The hold of the face between cell ``iL`` of the packed row ``PL`` and cell ``iR`` of ``PR``, as
+    :func:`solver.faces.face_hold` decides it, in select form for a vector pass: ``(hold, undecided)``, where
+    ``undecided`` marks a face between two fluid cells with one side at rest, whose hold needs the face's flux
+    and is left to the scalar pass."""
+    inL = PL[PWALL, iL] == 0.0
+    inR = PR[PWALL, iR] == 0.0
+    hL, hR = PL[PH, iL], PR[PH, iR]
+    restL = (PL[un, iL] == 0.0) & (PL[ut, iL] == 0.0)
+    restR = (PR[un, iR] == 0.0) & (PR[ut, iR] == 0.0)
+    drive, resist = face_balance(hL, PL[PKG, iL], PL[gn, iL], (1.0 - PL[PLAM, iL]) * tanphi * PL[PGZ, iL],
+                                 hR, PR[PKG, iR], PR[gn, iR], (1.0 - PR[PLAM, iR]) * tanphi * PR[PGZ, iR], dist)
+    fluid = inL & inR
+    both = rest_hold_of(hL, hR, drive, resist)
+    return both if fluid & restL & restR else NOT_HELD, fluid & (restL != restR)
+
+
 @njit(parallel=True, **_JIT)
-def x_holds(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, j0, j1, i0, i1, held):
+def x_holds(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, j0, j1, i0, i1, held, P):
     """The holds of the x faces f = i0 .. i1 of rows j0 .. j1-1 as the first-order step decides them from ``q``
-    (its coefficients in place), without their fluxes: those a split step's second sweep keeps."""
+    (its coefficients and packed cells ``P`` in place), without their fluxes: those a split step's second sweep
+    keeps.  A vector pass (:func:`_vector_hold`) decides every face between two grid cells but those with one
+    side at rest, which the scalar :func:`_face_hold` decides, with the edges."""
     nx = q.shape[2]
+    lo = max(i0, 1)
+    m = max(min(i1, nx - 1) + 1 - lo, 0)
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
+        Pj = P[j]
+        Hj = held[j]
+        Dj = fx[DIST, j]
+        for ff in range(m):
+            f = _u(lo + ff)
+            hold, undecided = _vector_hold(Pj, f - _u(1), Pj, f, PU, PV, PGX, Dj[f], tanphi)
+            Hj[f] = np.uint8(_UNDECIDED if undecided else hold)
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
-            held[j, f] = _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, f >= 1 and wall[j, f - 1] == 0,
-                                    j, f - 1, f < nx and wall[j, f] == 0, j, f, fx[DIST, j, f])
+            if f >= lo and f < lo + m and Hj[f] != _UNDECIDED:
+                continue
+            Hj[f] = _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, f >= 1 and wall[j, f - 1] == 0,
+                               j, f - 1, f < nx and wall[j, f] == 0, j, f, Dj[f])
 
 
 @njit(parallel=True, **_JIT)
-def y_holds(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, j0, j1, i0, i1, held):
-    """The holds of the y faces f = j0 .. j1 of columns i0 .. i1-1, as :func:`x_holds`."""
+def y_holds(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, j0, j1, i0, i1, held, P):
+    """The holds of the y faces f = j0 .. j1 of columns i0 .. i1-1, as :func:`x_holds` (the vector pass over
+    the faces of rows 1 .. ny-1)."""
     ny = q.shape[1]
     for ff in prange(j1 + 1 - j0):
         f = np.int64(j0 + ff)
+        Hf = held[f]
+        Df = fy[DIST, f]
+        vector = f >= 1 and f <= ny - 1
+        if vector:
+            PL = P[f - 1]
+            PR = P[f]
+            for ii in range(i1 - i0):
+                i = _u(i0 + ii)
+                hold, undecided = _vector_hold(PL, i, PR, i, PV, PU, PGY, Df[i], tanphi)
+                Hf[i] = np.uint8(_UNDECIDED if undecided else hold)
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
-            held[f, i] = _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, f >= 1 and wall[f - 1, i] == 0,
-                                    f - 1, i, f < ny and wall[f, i] == 0, f, i, fy[DIST, f, i])
+            if vector and Hf[i] != _UNDECIDED:
+                continue
+            Hf[i] = _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, f >= 1 and wall[f - 1, i] == 0,
+                               f - 1, i, f < ny and wall[f, i] == 0, f, i, Df[i])
 
 
 @njit(inline="always", **_JIT)

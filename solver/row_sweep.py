@@ -302,7 +302,7 @@ def _fix_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, 
             inL, hL, unL, utL, lamL, kgL, St[_u(sbL + gf + a)], fricL, hL, unL, utL,
             inR, hR, unR, utR, lamR, kgR, St[_u(sbR + gf + b)], fricR, hR, unR, utR,
             St[_u(sbR + distf + b)], open_lo and (whole_row or m == 0), open_hi and (whole_row or m == n - 1),
-            False, False, 0, h_dry)
+            False, False, 0, h_dry, (0.0, 0.0))
         Y[_u(FH * W + a)] = fh
         Y[_u(FN * W + a)] = fn
         Y[_u(FT * W + a)] = ft

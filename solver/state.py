@@ -41,7 +41,10 @@ reads one array: the depth ``PH``, ``PKG`` (kappa g_z), ``PLAM`` (lambda), and t
 wall), ``PINVA``, ``PGX``, ``PGY``, ``PGZ`` (copies of the terrain's, written once per run); and what the update
 would otherwise divide or take a root for in every cell and stage: the area ``PAREA``, the inverse distances
 across the cell ``PIDX``, ``PIDY`` (between its two x faces', its two y faces' neighbours) and ``PGBED``, the
-magnitude of the gravity along the bed.
+magnitude of the gravity along the bed.  A pass over faces first reconstructs every cell once along its
+direction: ``PLO_H``, ``PLO_N``, ``PLO_T`` are the cell's MUSCL state (depth, normal and tangential velocity) at
+its low face, ``PHI_H``, ``PHI_N``, ``PHI_T`` at its high face (solver.faces.cell_face_states), from the static
+widths of the cell along x and y, ``PWX``, ``PWY`` (the mean of the distances to its two neighbours).
 """
 
 H, HU, HV, HL = 0, 1, 2, 3
@@ -57,7 +60,8 @@ FH, FN, FT, FL, FC, FS, FX = 0, 1, 2, 3, 4, 5, 6
 NFLUX = 7
 
 PU, PV, PSTRESS, PBAND, PSIG, PH, PKG, PLAM, PWALL, PINVA, PGX, PGY, PGZ, PAREA, PIDX, PIDY, PGBED = range(17)
-NPRIM = 17
+PLO_H, PLO_N, PLO_T, PHI_H, PHI_N, PHI_T, PWX, PWY = range(17, 25)
+NPRIM = 25
 
 # How a face is held by static friction (solver.faces): not at all, between two resting cells, or with only the
 # left / right cell at rest (the moving side meets a wall)

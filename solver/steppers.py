@@ -34,7 +34,7 @@ from .muscl import cell_coefficients, update, x_fluxes, x_holds, y_fluxes, y_hol
 from .plan import Setup, State
 from .row_sweep import n_strips, pack_static, step_rows
 from .state import (DIST, FH, GX, GY, GZ, INVA, LEN, NFLUX, NPRIM, NSTAT, PAREA, PGBED, PGX, PGY, PGZ, PIDX, PIDY,
-                    PINVA, PWALL, ST_HMIN, ST_OUT, ST_RATE_X)
+                    PINVA, PWALL, PWX, PWY, ST_HMIN, ST_OUT, ST_RATE_X)
 
 CFL_MAX = 1.0   # a first-order step whose own Courant number came out above this is redone
 MAX_HALVINGS = 40
@@ -185,6 +185,8 @@ class SecondOrder(_Stepper):
         self.P[:, PIDX, :] = 1.0 / (setup.fx[DIST, :, :-1] + setup.fx[DIST, :, 1:])
         self.P[:, PIDY, :] = 1.0 / (setup.fy[DIST, :-1, :] + setup.fy[DIST, 1:, :])
         self.P[:, PGBED, :] = np.hypot(setup.aux[GX], setup.aux[GY])
+        self.P[:, PWX, :] = 0.5 * (setup.fx[DIST, :, :-1] + setup.fx[DIST, :, 1:])
+        self.P[:, PWY, :] = 0.5 * (setup.fy[DIST, :-1, :] + setup.fy[DIST, 1:, :])
         self.kg = np.zeros((ny, nx))
         self.F = np.zeros((ny, NFLUX, nx + 1))
         self.G = np.zeros((ny + 1, NFLUX, nx))
@@ -228,9 +230,11 @@ class SecondOrder(_Stepper):
         s, p = self.setup, self
         j0, j1, i0, i1 = box
         if x:
-            x_holds(q, p.vel, p.kg, self.state.lam, s.aux, s.fx, s.wall, s.tanphi, s.h_dry, j0, j1, i0, i1, p.held_x)
+            x_holds(q, p.vel, p.kg, self.state.lam, s.aux, s.fx, s.wall, s.tanphi, s.h_dry, j0, j1, i0, i1, p.held_x,
+                    p.P)
         else:
-            y_holds(q, p.vel, p.kg, self.state.lam, s.aux, s.fy, s.wall, s.tanphi, s.h_dry, j0, j1, i0, i1, p.held_y)
+            y_holds(q, p.vel, p.kg, self.state.lam, s.aux, s.fy, s.wall, s.tanphi, s.h_dry, j0, j1, i0, i1, p.held_y,
+                    p.P)
 
     def _edge_outflow(self, box, x: bool = True, y: bool = True) -> float:
         """Volume flux (m^3/s) leaving through open domain edges, from the fluxes now in F (if ``x``) and G (if

@@ -162,6 +162,39 @@ def test_second_order_step_equals_numpy_twin(seed, ny, nx, mode, tracer, strain)
     _assert_state(stepper.qn, q_ref, setup.fields)
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31), st.integers(1, 8), st.integers(2, 11),
+       st.sampled_from(["switching", "active", "passive", "isotropic"]))
+def test_the_split_steps_holds_pass_decides_as_face_hold_face_by_face(seed, ny, nx, mode):
+    """The holds that a split step's second sweep keeps are decided by a vector pass that leaves only the faces
+    with one side at rest (which need the face's flux) and the edges to the scalar path: on every face of a
+    random state (walls, open edges, dry, resting and moving cells) the hold is the one the scalar
+    ``solver.faces.face_hold`` decides, whatever the array held before."""
+    from solver.muscl import _face_hold
+    from solver.state import DIST, GX, GY
+
+    sc, mat = _random_case(seed, ny, nx, mode)
+    setup, state = _prepare(sc, mat, 2, False)
+    stepper = SecondOrder(setup, state)
+    box = (0, ny, 0, nx)
+    q = state.q
+    stepper.coefficients(q, box)
+    stepper.held_x[:] = 7           # no hold has this value: every face must be written
+    stepper.held_y[:] = 7
+    stepper._holds(q, box, True)
+    stepper._holds(q, box, False)
+    s, w = setup, setup.wall
+    args = (q, stepper.vel, stepper.kg, state.lam, s.aux, s.tanphi, s.h_dry)
+    for j in range(ny):
+        for f in range(nx + 1):
+            inL, inR = f >= 1 and w[j, f - 1] == 0, f < nx and w[j, f] == 0
+            assert stepper.held_x[j, f] == _face_hold(*args, 0, GX, inL, j, f - 1, inR, j, f, s.fx[DIST, j, f])
+    for f in range(ny + 1):
+        for i in range(nx):
+            inL, inR = f >= 1 and w[f - 1, i] == 0, f < ny and w[f, i] == 0
+            assert stepper.held_y[f, i] == _face_hold(*args, 1, GY, inL, f - 1, i, inR, f, i, s.fy[DIST, f, i])
+
+
 @settings(max_examples=20, deadline=None)
 @given(st.integers(0, 2**31), st.integers(1, 8), st.integers(3, 11),
        st.sampled_from(["switching", "active", "passive", "isotropic"]), st.booleans(), st.booleans())
@@ -171,7 +204,7 @@ def test_vector_face_pass_equals_face_flux_face_by_face(seed, ny, nx, mode, deci
     state (walls, open edges, dry and resting cells, holds decided or reused, MUSCL or Hancock states) the
     result is the scalar path's, to rounding."""
     from solver.muscl import _face
-    from solver.state import DIST, FC, FH, FL, FN, FT, GX, GY, LEN
+    from solver.state import DIST, FC, FH, FL, FN, FT, GX, GY, LEN, PWX, PWY
 
     sc, mat = _random_case(seed, ny, nx, mode)
     setup, state = _prepare(sc, mat, 2, False)
@@ -199,7 +232,8 @@ def test_vector_face_pass_equals_face_flux_face_by_face(seed, ny, nx, mode, deci
             fh, fn, ft, fl, fc, sw, hold = _face(
                 *args, 0, GX, inL, j, f - 1, inR, j, f, f >= 2 and w[j, f - 2] == 0, j, f - 2,
                 f + 1 < nx and w[j, f + 1] == 0, j, f + 1, s.fx[LEN, j, f], s.fx[DIST, j, f],
-                f == 0 and s.open_x[0], f == nx and s.open_x[1], not decide, int(was_x[j, f]), half_dt)
+                f == 0 and s.open_x[0], f == nx and s.open_x[1], not decide, int(was_x[j, f]), half_dt, stepper.P,
+                PWX)
             np.testing.assert_allclose(stepper.F[j, comps, f], [fh, fn, ft, fl, fc], rtol=0, atol=1e-12 * scale)
             assert stepper.held_x[j, f] == hold
             best_x[j] = max(best_x[j], sw)
@@ -215,7 +249,8 @@ def test_vector_face_pass_equals_face_flux_face_by_face(seed, ny, nx, mode, deci
             fh, fn, ft, fl, fc, sw, hold = _face(
                 *args, 1, GY, inL, f - 1, i, inR, f, i, f >= 2 and w[f - 2, i] == 0, f - 2, i,
                 f + 1 < ny and w[f + 1, i] == 0, f + 1, i, s.fy[LEN, f, i], s.fy[DIST, f, i],
-                f == 0 and s.open_y[0], f == ny and s.open_y[1], not decide, int(was_y[f, i]), half_dt)
+                f == 0 and s.open_y[0], f == ny and s.open_y[1], not decide, int(was_y[f, i]), half_dt, stepper.P,
+                PWY)
             np.testing.assert_allclose(stepper.G[f, comps, i], [fh, fn, ft, fl, fc], rtol=0, atol=1e-12 * scale)
             assert stepper.held_y[f, i] == hold
             best_y[f] = max(best_y[f], sw)
