@@ -201,7 +201,8 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
     (:func:`mc`, sharper than minmod and still no face depth below the smaller neighbour), advanced half a step by
     the primitive form of the 1-D equations along the normal (:func:`hancock`, ``nu = dt / (2 dx)`` with the
     cell's own width dx), the face states being the advanced state ``+- dh/2`` and so on; a cell whose advanced
-    depth would be negative at either of its faces keeps its limited states unadvanced (a dry front).  Sources are left to the source step.
+    depth would be negative at either of its faces keeps its limited states unadvanced (a dry front).  Sources
+    are left to the source step.
     Returns ``(F_h, F_n, F_t, F_lambda, closed, s_max, held)``: ``closed`` is 1 where the face carries no mass
     (a wall or a held face; see :func:`solver.sources.no_penetration`) and ``held``
     one of ``NOT_HELD``, ``HELD_*``.

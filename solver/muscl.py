@@ -511,6 +511,19 @@ def _balance(Fj, Gs, Gn, Lw, Le, Ls, Ln, i, ps, flux_x, flux_y, tracer):
 
 
 
+@njit(inline="always", **_JIT)
+def _across(Plo, ilo, ok_lo, Phi, ihi, ok_hi, Pc, i, comp):
+    """The central differences across cell ``i`` of the packed row ``Pc`` that transverse shear reads, between its
+    neighbours below (cell ``ilo`` of ``Plo``) and above (``ihi`` of ``Phi``), the cell standing in for one that
+    is a wall or off the grid (``ok_lo``/``ok_hi`` false: one-sided): ``(|p_hi - p_lo|, c_hi - c_lo)`` of the
+    effective stress ``PSTRESS`` and of the velocity component ``comp``."""
+    p_lo = Plo[PSTRESS, ilo] if ok_lo else Pc[PSTRESS, i]
+    p_hi = Phi[PSTRESS, ihi] if ok_hi else Pc[PSTRESS, i]
+    c_lo = Plo[comp, ilo] if ok_lo else Pc[comp, i]
+    c_hi = Phi[comp, ihi] if ok_hi else Pc[comp, i]
+    return abs(p_hi - p_lo), c_hi - c_lo
+
+
 @njit(fastmath={"nnan", "nsz", "reassoc"}, **_JIT)
 def _row_stats(hn, mxn, myn, h_start, Pj, i0, m, h_film, clipped, out):
     """The statistics of one updated row of cells ``i0 .. i0+m-1`` (the ``ST_*`` columns of :mod:`solver.state`,
@@ -637,25 +650,15 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
                 sx = gravity_along_bed(mx, Pj[PGX, i], h, dt)
                 sy = gravity_along_bed(my, Pj[PGY, i], h, dt)
                 if transverse:
-                    # central differences of the stage state (one-sided next to walls and edges)
-                    pc = Pj[PSTRESS, i]
+                    # x momentum feels the shear of u across y, y momentum that of v across x
                     band = Pj[PBAND, i]
                     if do_y:
-                        okN = hasN & (PN[PWALL, i] == 0.0)
-                        okS = hasS & (PS[PWALL, i] == 0.0)
-                        pN = PN[PSTRESS, i] if okN else pc
-                        pS = PS[PSTRESS, i] if okS else pc
-                        uN = PN[PU, i] if okN else Pj[PU, i]
-                        uS = PS[PU, i] if okS else Pj[PU, i]
-                        sx = transverse_shear(sx, dt, sin_phi_int, kapj[i], h, abs(pN - pS) * Pj[PIDY, i], uN - uS,
-                                              band)
-                    okE = hasE & (Pj[PWALL, ie] == 0.0)
-                    okW = hasW & (Pj[PWALL, iw] == 0.0)
-                    pe = Pj[PSTRESS, ie] if okE else pc
-                    pw = Pj[PSTRESS, iw] if okW else pc
-                    ve = Pj[PV, ie] if okE else Pj[PV, i]
-                    vw = Pj[PV, iw] if okW else Pj[PV, i]
-                    sy = transverse_shear(sy, dt, sin_phi_int, kapj[i], h, abs(pe - pw) * Pj[PIDX, i], ve - vw, band)
+                        dp, du = _across(PS, i, hasS & (PS[PWALL, i] == 0.0), PN, i, hasN & (PN[PWALL, i] == 0.0),
+                                         Pj, i, PU)
+                        sx = transverse_shear(sx, dt, sin_phi_int, kapj[i], h, dp * Pj[PIDY, i], du, band)
+                    dp, dv = _across(Pj, iw, hasW & (Pj[PWALL, iw] == 0.0), Pj, ie, hasE & (Pj[PWALL, ie] == 0.0),
+                                     Pj, i, PV)
+                    sy = transverse_shear(sy, dt, sin_phi_int, kapj[i], h, dp * Pj[PIDX, i], dv, band)
                 # the reaction of walls and held faces first: friction resists only what they leave
                 sx, sy = no_penetration(sx, sy, Fj[FC, i], Fj[FC, i + _u(1)], Gs[FC, i] if do_y else 0.0,
                                         Gn[FC, i] if do_y else 0.0)
