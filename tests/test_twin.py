@@ -88,6 +88,17 @@ def _assert_stats(stats, q0, q_ref, area, wall):
     np.testing.assert_allclose(stats[:, ST_KE], ke.sum(axis=1), rtol=1e-10, atol=1e-14 * max(ke.max(), 1e-300))
 
 
+def _second_order_with_coefficients(seed, ny, nx, mode):
+    """A random case's second-order stepper over the whole grid, its coefficients computed from the state:
+    ``(setup, state, stepper, box)``."""
+    sc, mat = _random_case(seed, ny, nx, mode)
+    setup, state = _prepare(sc, mat, 2, False)
+    stepper = SecondOrder(setup, state)
+    box = (0, ny, 0, nx)
+    stepper.coefficients(state.q, box)
+    return setup, state, stepper, box
+
+
 def _first_order_both(sc, mat, tracer=False, kap_prev=None, dt_prev=0.0, threads=1):
     setup, state = _prepare(sc, mat, 1, tracer, kap_prev, dt_prev)
     q0 = state.q.copy()
@@ -173,12 +184,8 @@ def test_the_split_steps_holds_pass_decides_as_face_hold_face_by_face(seed, ny, 
     from solver.muscl import _face_hold
     from solver.state import DIST, GX, GY
 
-    sc, mat = _random_case(seed, ny, nx, mode)
-    setup, state = _prepare(sc, mat, 2, False)
-    stepper = SecondOrder(setup, state)
-    box = (0, ny, 0, nx)
+    setup, state, stepper, box = _second_order_with_coefficients(seed, ny, nx, mode)
     q = state.q
-    stepper.coefficients(q, box)
     stepper.held_x[:] = 7           # no hold has this value: every face must be written
     stepper.held_y[:] = 7
     stepper._holds(q, box, True)
@@ -206,12 +213,8 @@ def test_vector_face_pass_equals_face_flux_face_by_face(seed, ny, nx, mode, deci
     from solver.muscl import _face
     from solver.state import DIST, FC, FH, FL, FN, FT, GX, GY, LEN, PWX, PWY
 
-    sc, mat = _random_case(seed, ny, nx, mode)
-    setup, state = _prepare(sc, mat, 2, False)
-    stepper = SecondOrder(setup, state)
-    box = (0, ny, 0, nx)
+    setup, state, stepper, box = _second_order_with_coefficients(seed, ny, nx, mode)
     q = state.q
-    stepper.coefficients(q, box)
     rng = np.random.default_rng(seed)
     if not decide:
         stepper.held_x[:] = rng.integers(0, 4, size=stepper.held_x.shape)
