@@ -513,15 +513,16 @@ def _balance(Fj, Gs, Gn, Lw, Le, Ls, Ln, i, ps, flux_x, flux_y, tracer):
 
 @njit(inline="always", **_JIT)
 def _across(Plo, ilo, ok_lo, Phi, ihi, ok_hi, Pc, i, comp):
-    """The central differences across cell ``i`` of the packed row ``Pc`` that transverse shear reads, between its
-    neighbours below (cell ``ilo`` of ``Plo``) and above (``ihi`` of ``Phi``), the cell standing in for one that
-    is a wall or off the grid (``ok_lo``/``ok_hi`` false: one-sided): ``(|p_hi - p_lo|, c_hi - c_lo)`` of the
-    effective stress ``PSTRESS`` and of the velocity component ``comp``."""
+    """What transverse shear reads across cell ``i`` of the packed row ``Pc``, between its neighbours below (cell
+    ``ilo`` of ``Plo``) and above (``ihi`` of ``Phi``), the cell standing in for one that is a wall or off the
+    grid (``ok_lo``/``ok_hi`` false: one-sided): ``(|p_hi - p_lo|, c_lo, c, c_hi)``, the central difference of
+    the effective stress ``PSTRESS`` and the velocity component ``comp`` of the three."""
     p_lo = Plo[PSTRESS, ilo] if ok_lo else Pc[PSTRESS, i]
     p_hi = Phi[PSTRESS, ihi] if ok_hi else Pc[PSTRESS, i]
-    c_lo = Plo[comp, ilo] if ok_lo else Pc[comp, i]
-    c_hi = Phi[comp, ihi] if ok_hi else Pc[comp, i]
-    return abs(p_hi - p_lo), c_hi - c_lo
+    c = Pc[comp, i]
+    c_lo = Plo[comp, ilo] if ok_lo else c
+    c_hi = Phi[comp, ihi] if ok_hi else c
+    return abs(p_hi - p_lo), c_lo, c, c_hi
 
 
 @njit(fastmath={"nnan", "nsz", "reassoc"}, **_JIT)
@@ -653,12 +654,12 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
                     # x momentum feels the shear of u across y, y momentum that of v across x
                     band = Pj[PBAND, i]
                     if do_y:
-                        dp, du = _across(PS, i, hasS & (PS[PWALL, i] == 0.0), PN, i, hasN & (PN[PWALL, i] == 0.0),
-                                         Pj, i, PU)
-                        sx = transverse_shear(sx, dt, sin_phi_int, kapj[i], h, dp * Pj[PIDY, i], du, band)
-                    dp, dv = _across(Pj, iw, hasW & (Pj[PWALL, iw] == 0.0), Pj, ie, hasE & (Pj[PWALL, ie] == 0.0),
-                                     Pj, i, PV)
-                    sy = transverse_shear(sy, dt, sin_phi_int, kapj[i], h, dp * Pj[PIDX, i], dv, band)
+                        dp, u_lo, uc, u_hi = _across(PS, i, hasS & (PS[PWALL, i] == 0.0), PN, i,
+                                                     hasN & (PN[PWALL, i] == 0.0), Pj, i, PU)
+                        sx = transverse_shear(sx, dt, sin_phi_int, kapj[i], h, dp * Pj[PIDY, i], u_lo, uc, u_hi, band)
+                    dp, v_lo, vc, v_hi = _across(Pj, iw, hasW & (Pj[PWALL, iw] == 0.0), Pj, ie,
+                                                 hasE & (Pj[PWALL, ie] == 0.0), Pj, i, PV)
+                    sy = transverse_shear(sy, dt, sin_phi_int, kapj[i], h, dp * Pj[PIDX, i], v_lo, vc, v_hi, band)
                 # the reaction of walls and held faces first: friction resists only what they leave
                 sx, sy = no_penetration(sx, sy, Fj[FC, i], Fj[FC, i + _u(1)], Gs[FC, i] if do_y else 0.0,
                                         Gn[FC, i] if do_y else 0.0)

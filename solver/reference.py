@@ -246,6 +246,13 @@ def _balance(F, G, kg, hs, fx, fy, do_y):
     return dh, dmx, dmy, dl
 
 
+def _shear(lo, c, hi, band):
+    """|hi - lo|, or 0 where the cell is an extremum of the velocity by more than the dead band: there transverse
+    shear has no sign (physics.md sec. 4, :func:`solver.sources.transverse_shear`)."""
+    extremum = ((c - lo > band) & (c - hi > band)) | ((lo - c > band) & (hi - c > band))
+    return np.where(extremum, 0.0, np.abs(hi - lo))
+
+
 def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature,
              transverse, do_y, F, G, turb=0.0):
     """Gravity along the bed, then transverse shear (gradients of the state ``qs``), basal Coulomb friction with
@@ -268,11 +275,11 @@ def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int
         if do_y:
             grad = np.abs(_neighbour(p0, inside, p0, 0, 1) - _neighbour(p0, inside, p0, 0, -1)) / \
                 (fy[DIST][:-1] + fy[DIST][1:])
-            shear = np.abs(_neighbour(u0, inside, u0, 0, 1) - _neighbour(u0, inside, u0, 0, -1))
+            shear = _shear(_neighbour(u0, inside, u0, 0, -1), u0, _neighbour(u0, inside, u0, 0, 1), band)
             mx = np.where(wet & (shear > band), resist(mx, dt * sfac * grad), mx)
         grad = np.abs(_neighbour(p0, inside, p0, 1, 1) - _neighbour(p0, inside, p0, 1, -1)) / \
             (fx[DIST][:, :-1] + fx[DIST][:, 1:])
-        shear = np.abs(_neighbour(v0, inside, v0, 1, 1) - _neighbour(v0, inside, v0, 1, -1))
+        shear = _shear(_neighbour(v0, inside, v0, 1, -1), v0, _neighbour(v0, inside, v0, 1, 1), band)
         my = np.where(wet & (shear > band), resist(my, dt * sfac * grad), my)
 
     # the reaction of walls and held faces first, so that friction resists only what they leave

@@ -38,14 +38,14 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .faces import face_flux
-from .riemann import hllc_select
+from .faces import face_flux, one_side_hold, rest_hold_of
+from .riemann import face_balance, hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
                       turbulent_drag, wave_coefficient)
 from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
-                    MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NSTAT, ST_CHANGED, ST_CLIPPED, ST_HMIN,
+                    HELD_BOTH, MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NOT_HELD, NSTAT, ST_CHANGED, ST_CLIPPED, ST_HMIN,
                     ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL, ST_OUT, ST_RATE_X)
 
 TW = 256        # columns per strip
@@ -236,37 +236,45 @@ def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass,
 
 
 @njit(**_JIT)
-def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, n, h_dry, Y):
+def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n, tanphi, h_dry, Y):
     """Vector pass over n faces: face k lies between column ``c0 + k`` of the ring slot at offset ``rl`` (its
     coefficients at ``kl``, static row ``sbL``) and column ``c0 + k + d`` of the slot at ``rr`` (``kr``,
-    ``sbR``); ``un``/``ut`` are the offsets of the normal and tangential velocity rows, ``lenf`` that of the
-    right cell's face length.  Fluxes go to column ``c0 + k`` of Y.  Faces that need more than HLLC (walls,
-    faces that touch resting material) are flagged in ``Y[FX]`` for :func:`_fix_faces`."""
+    ``sbR``); ``un``/``ut`` are the offsets of the normal and tangential velocity rows, ``lenf``, ``distf`` and
+    ``gf`` those of the right cell's face length and distance and of the gravity along the face normal.  Fluxes
+    go to column ``c0 + k`` of Y.  The static hold of :func:`solver.faces.face_flux` is decided here in select
+    form, and a face held between two resting cells gets its held flux (:func:`solver.faces.held_flux`: no mass,
+    the mean pressure, a contact where both are wet); walls and faces held with one side moving, whose flux is
+    that side's wall flux, are flagged in ``Y[FX]`` for :func:`_fix_faces`."""
     for m in range(n):
         a = c0 + m
         b = a + d
+        hL = R[_u(rl + R_H * W + a)]
+        hR = R[_u(rr + R_H * W + b)]
         uL = R[_u(rl + un + a)]
         vL = R[_u(rl + ut + a)]
         uR = R[_u(rr + un + b)]
         vR = R[_u(rr + ut + b)]
-        fh, fn, ft, fl, sp = hllc_select(R[_u(rl + R_H * W + a)], uL, vL, R[_u(rl + R_LAM * W + a)], K[_u(kl + K_KG * W + a)],
-                                         K[_u(kl + K_C * W + a)], K[_u(kl + K_P * W + a)], R[_u(rl + R_IH * W + a)],
-                                         R[_u(rr + R_H * W + b)], uR, vR, R[_u(rr + R_LAM * W + b)], K[_u(kr + K_KG * W + b)],
-                                         K[_u(kr + K_C * W + b)], K[_u(kr + K_P * W + b)], R[_u(rr + R_IH * W + b)], h_dry)
-        Y[_u(FH * W + a)] = fh
-        Y[_u(FN * W + a)] = fn
-        Y[_u(FT * W + a)] = ft
-        Y[_u(FL * W + a)] = fl
-        Y[_u(FC * W + a)] = 0.0
-        # faces that touch resting material go to the static hold of _fix_faces: between two resting cells,
-        # and where the flux would drain a wet resting cell
-        restL = uL == 0.0 and vL == 0.0
-        restR = uR == 0.0 and vR == 0.0
-        # and where a moving margin would spill onto dry bed against its velocity
-        ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) and not (
-            (restL and restR) or (restL and fh > 0.0 and R[_u(rl + R_H * W + a)] > h_dry)
-            or (restR and fh < 0.0 and R[_u(rr + R_H * W + b)] > h_dry)
-            or (restR and fh > 0.0 and uL <= 0.0) or (restL and fh < 0.0 and uR >= 0.0))
+        lamL = R[_u(rl + R_LAM * W + a)]
+        lamR = R[_u(rr + R_LAM * W + b)]
+        kgL = K[_u(kl + K_KG * W + a)]
+        kgR = K[_u(kr + K_KG * W + b)]
+        fh, fn, ft, fl, sp = hllc_select(hL, uL, vL, lamL, kgL, K[_u(kl + K_C * W + a)], K[_u(kl + K_P * W + a)],
+                                         R[_u(rl + R_IH * W + a)], hR, uR, vR, lamR, kgR, K[_u(kr + K_C * W + b)],
+                                         K[_u(kr + K_P * W + b)], R[_u(rr + R_IH * W + b)], h_dry)
+        restL = (uL == 0.0) & (vL == 0.0)
+        restR = (uR == 0.0) & (vR == 0.0)
+        drive, resist = face_balance(hL, kgL, St[_u(sbL + gf + a)], (1.0 - lamL) * tanphi * St[_u(sbL + S_GZ * W + a)],
+                                     hR, kgR, St[_u(sbR + gf + b)], (1.0 - lamR) * tanphi * St[_u(sbR + S_GZ * W + b)],
+                                     St[_u(sbR + distf + b)])
+        both = (restL & restR) & (rest_hold_of(hL, hR, drive, resist) == HELD_BOTH)
+        one = (restL != restR) & (one_side_hold(restL, restR, hL, uL, hR, uR, fh, drive, resist, h_dry) != NOT_HELD)
+        Y[_u(FH * W + a)] = 0.0 if both else fh
+        Y[_u(FN * W + a)] = 0.25 * (kgL * hL * hL + kgR * hR * hR) if both else fn
+        Y[_u(FT * W + a)] = 0.0 if both else ft
+        Y[_u(FL * W + a)] = 0.0 if both else fl
+        Y[_u(FC * W + a)] = 1.0 if both & (hL > h_dry) & (hR > h_dry) else 0.0
+        sp = math.sqrt(max(kgL * hL, kgR * hR)) if both else sp
+        ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) & (not one)
         wgt = St[_u(sbR + lenf + b)] * max(St[_u(sbL + S_INVA * W + a)], St[_u(sbR + S_INVA * W + b)])
         Y[_u(FS * W + a)] = sp * wgt if ordinary else 0.0
         Y[_u(FX * W + a)] = 0.0 if ordinary else 1.0
@@ -322,7 +330,8 @@ def _y_faces(R, K, St, t, ny, jf, la, mt, open_lo, open_hi, tanphi, h_dry, G, g)
     sbL = _srow(t, ny, jf - 1)
     sbR = _srow(t, ny, jf)
     Gf = G[g:g + NFLUX * W]
-    _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, R_V * W, R_U * W, S_LENS * W, la, 0, mt, h_dry, Gf)
+    _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, R_V * W, R_U * W, S_LENS * W, S_DISTS * W, S_GY * W, la, 0, mt,
+           tanphi, h_dry, Gf)
     _fix_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, R_V * W, R_U * W, S_LENS * W, S_DISTS * W, S_GY * W, la, 0, mt,
                jf == 0 and open_lo, jf == ny and open_hi, True, tanphi, h_dry, Gf)
     return _row_max(Gf[FS * W + la:FS * W + la + mt])
@@ -393,7 +402,7 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
                 ps = R[_u(rS + R_STRESS * W + c)] if fS else pc
                 us = R[_u(rS + R_U * W + c)] if fS else uc
                 mx = transverse_shear(mx, dt, sin_phi_int, k, h, abs(pn - ps) * St[_u(sb + S_IDY * W + c)],
-                                      un - us, band)
+                                      us, uc, un, band)
             fE = R[_u(r0 + R_WALL * W + e)] == 0.0
             fW = R[_u(r0 + R_WALL * W + w)] == 0.0
             pe = R[_u(r0 + R_STRESS * W + e)] if fE else pc
@@ -401,7 +410,7 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
             pw = R[_u(r0 + R_STRESS * W + w)] if fW else pc
             vw = R[_u(r0 + R_V * W + w)] if fW else vc
             my = transverse_shear(my, dt, sin_phi_int, k, h, abs(pe - pw) * St[_u(sb + S_IDX * W + c)],
-                                  ve - vw, band)
+                                  vw, vc, ve, band)
         # the reaction of walls and held faces first: friction resists only what they leave
         if do_y:
             mx, my = no_penetration(mx, my, Y[_u(FC * W + w)], Y[_u(FC * W + c)], G[_u(gS + FC * W + c)],
@@ -535,7 +544,8 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
         r0 = sC * NRING * W
         k0 = kC * NK * W
         sb = _srow(t, ny, j)
-        _faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, la - 1, 1, mt + 1, h_dry, Y)
+        _faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, la - 1, 1,
+               mt + 1, tanphi, h_dry, Y)
         _fix_faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, la - 1, 1,
                    mt + 1, x_lo, x_hi, False, tanphi, h_dry, Y)
         st = stats_t[t, j]

@@ -128,3 +128,28 @@ def test_a_mixture_fluidized_throughout_runs_as_plain_shallow_water(split):
     np.testing.assert_array_equal(runs[0][0], runs[1][0])
     partly = make_setup(sc, dataclasses.replace(mat, lambda0=0.9), 2, split=split, lam_fixed=True)
     assert (partly.mode, partly.transverse) == (MODE_SWITCHING, True)
+
+
+@pytest.mark.parametrize("order,split", [(1, False), (2, False), (2, True)])
+def test_a_resting_streak_between_faster_ones_is_not_held_by_transverse_shear(order, split):
+    """Streaks along a 35 deg plane (phi_bed 29 deg), every other row at rest between two moving ones of other
+    depths and speeds.  Gravity along the bed exceeds the basal friction by ``g (sin 35 - cos 35 tan 29) = 1.2
+    m/s^2`` and the plane is uniform along the streaks, so no pressure gradient acts along them.  What else
+    could hold a resting streak is transverse shear, and the streaks beside it are faster on both sides: its
+    two bed-normal faces are sheared the same way, the velocity has a minimum there and du/dy no sign, and a
+    shear stress on either face could only drag it forward.  So after one step every resting streak moves
+    downslope.  (The central difference of the neighbours' speeds alone saw the full resistance of the stress
+    gradient there, and held them: the grid's odd-even mode.)"""
+    ny, nx = 14, 10
+    t = Terrain.plane(35.0, nx=nx, ny=ny, dx=0.01)
+    rng = np.random.default_rng(5)
+    row_depth = 0.05 * (1.0 + 0.3 * rng.uniform(-1.0, 1.0, size=ny))
+    row_speed = np.where(np.arange(ny) % 2 == 0, rng.uniform(0.1, 0.4, size=ny), 0.0)
+    h0 = np.repeat(row_depth[:, None], nx, axis=1)
+    u0 = np.repeat(row_speed[:, None], nx, axis=1)
+    mat = Material(phi_bed=29.0, phi_int=40.0)
+    r = simulate(Scene(t, h0, velocity=(u0, np.zeros_like(u0))), mat, 1e9, order=order, split=split,
+                 stop_at_rest=False, max_steps=1)
+    resting = np.arange(1, ny - 1, 2)
+    inner = slice(2, nx - 2)            # away from the walls across the streaks' ends
+    assert np.all(r.u[resting, inner] > 0.0)
