@@ -247,10 +247,11 @@ def _balance(F, G, kg, hs, fx, fy, do_y):
 
 
 def _shear(lo, c, hi, band):
-    """|hi - lo|, or 0 where the cell is an extremum of the velocity by more than the dead band: there transverse
-    shear has no sign (physics.md sec. 4, :func:`solver.sources.transverse_shear`)."""
-    extremum = ((c - lo > band) & (c - hi > band)) | ((lo - c > band) & (hi - c > band))
-    return np.where(extremum, 0.0, np.abs(hi - lo))
+    """|hi - lo|, or 0 where the cell is slower than both neighbours in the direction they move, by more than the
+    dead band: both bed-normal faces drag it along and transverse shear, a resistance, has no place
+    (physics.md sec. 4, :func:`solver.sources.transverse_shear`)."""
+    dragged = (((lo - c > band) & (hi - c > band) & (c >= 0.0)) | ((c - lo > band) & (c - hi > band) & (c <= 0.0)))
+    return np.where(dragged, 0.0, np.abs(hi - lo))
 
 
 def _sources(h, mx, my, dt, qs, kap, lam, aux, fx, fy, wall, tanphi, sin_phi_int, visc, h_dry, curvature,

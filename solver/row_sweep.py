@@ -44,9 +44,9 @@ from .sources import (basal_coulomb, centripetal_load, dead_band, effective_norm
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
                       turbulent_drag, wave_coefficient)
-from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
-                    HELD_BOTH, MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NOT_HELD, NSTAT, ST_CHANGED, ST_CLIPPED, ST_HMIN,
-                    ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL, ST_OUT, ST_RATE_X)
+from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HELD_BOTH, HL, HU, HV, INVA,
+                    LEN, MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NOT_HELD, NSTAT, ST_CHANGED, ST_CLIPPED,
+                    ST_HMIN, ST_IHI, ST_ILO, ST_KE, ST_MOVING, ST_MOVING_VOL, ST_OUT, ST_RATE_X)
 
 TW = 256        # columns per strip
 W = 264         # stride of a scratch or static row: TW cells and two ghosts on each side, padded to 8

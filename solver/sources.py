@@ -107,20 +107,22 @@ def resist(m, dt_force):
 def transverse_shear(m, dt, sin_phi_int, k, h, stress_gradient, c_lo, c, c_hi, band):
     """Momentum after transverse shear on bed-normal planes: ``h k_ap |d/dy[(1-lambda) g_z h]| sin(phi_int)``
     over dt, where the velocity difference across the cell ``c_hi - c_lo`` (``c``: the cell's own velocity,
-    ``c_lo``/``c_hi``: its neighbours') exceeds the dead band and the cell is no extremum of the velocity.
+    ``c_lo``/``c_hi``: its neighbours') exceeds the dead band and the cell is not dragged along by both.
 
     The paper's ``-sgn(du/dy)`` factor makes the term resist the shear of a flow that is faster where it is
     deeper; its magnitude is applied as a resistance, so that it can stop the flow but never drive it.
-    The sign of du/dy is that of a cell sheared one way across it: at a local extremum of the velocity (a streak
-    slower or faster than both its neighbours by more than the dead band) the stresses on its two bed-normal
-    faces pull the same way, the paper's form has no sign, and the term is left out.  The central difference
-    alone would see no shear in a streak between two resting ones and the full resistance in a resting streak
-    between two moving ones, the grid's odd-even mode: on a rough 35 deg plane that held half the grid at rest in
-    alternate rows (``docs/benchmarks.md``).  The dead band keeps round-off from deciding what is an extremum.
+    The sign of du/dy is that of a cell sheared one way across it.  A streak slower than both its neighbours
+    in the direction they move (a minimum of the speed along their motion, a resting streak between moving
+    ones included) is sheared the other way on its two bed-normal faces: both stresses drag it along, the
+    paper's form has no sign, and a resistance has no place, so the term is left out.  The central difference
+    alone saw the full resistance there, and on a rough 35 deg plane held alternate rows at rest (the grid's
+    odd-even mode, ``docs/benchmarks.md``).  A streak faster than both (both faces drag it back) keeps the
+    resistance, as before.  The dead band keeps round-off from deciding what is a minimum.
     """
-    extremum = (((c - c_lo) > band) & ((c - c_hi) > band)) | (((c_lo - c) > band) & ((c_hi - c) > band))
+    dragged = ((((c_lo - c) > band) & ((c_hi - c) > band) & (c >= 0.0))
+               | (((c - c_lo) > band) & ((c - c_hi) > band) & (c <= 0.0)))
     force = dt * sin_phi_int * k * h
-    return resist(m, force * stress_gradient if (abs(c_hi - c_lo) > band) & (not extremum) else 0.0)
+    return resist(m, force * stress_gradient if (abs(c_hi - c_lo) > band) & (not dragged) else 0.0)
 
 
 @njit(**_PURE)

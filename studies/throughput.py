@@ -2,8 +2,10 @@
 
     python -m studies.throughput [--sizes 64 128 256 512 1024 2048] [--steps 40] [--repeat 3]
 
-Scene: a fully wet square grid on a 35 deg plane (steeper than phi_bed = 29 deg, so every cell moves and no
-face is held), dry DFE (lambda = 0), depth 5 cm with 20 % random relief, walls on all edges.  For each size it
+Scene: a fully wet square grid on a 35 deg plane (steeper than phi_bed = 29 deg, so a Coulomb block would slide),
+dry DFE (lambda = 0), depth 5 cm with 20 % random relief, walls on all edges.  The relief's pressure forces (k up
+to passive) push some cells uphill, where basal friction holds them: the study prints the share of the volume at
+rest at the end of each order's runs, since held faces take slower paths.  For each size it
 times ``--steps`` steps (at least 20 on grids above 256^2; median of ``--repeat`` runs, JIT compile excluded by a
 warm-up run) of first order (solver.row_sweep) and second order (solver.muscl) with one thread and with all
 threads, and the NumPy twin of the first-order step (solver.reference) in the same process.  A second table
@@ -53,6 +55,12 @@ def wet_scene(n: int, seed: int = 0) -> tuple[Scene, Material]:
 def numba_rate(n, order, threads, steps, repeat, split: bool = False) -> float:
     """Cell updates per second of :func:`solver.simulate` on the wet debris grid: a first-order or split step
     counts one update a cell, an unsplit second-order step two (its two Heun stages)."""
+    return _timed(n, order, threads, steps, repeat, split)[0]
+
+
+def _timed(n, order, threads, steps, repeat, split: bool = False) -> tuple[float, float]:
+    """(rate, share of the volume at rest at the end): resting cells take the scalar paths of the held faces, so
+    the rate is only comparable between runs whose grids are as much at rest."""
     numba.set_num_threads(threads)
     scene, mat = wet_scene(n)
     rates = []
@@ -60,7 +68,7 @@ def numba_rate(n, order, threads, steps, repeat, split: bool = False) -> float:
         r = simulate(scene, mat, t_end=1e9, order=order, stop_at_rest=False, max_steps=steps, track_maxima=False,
                      split=split)
         rates.append(r.cell_updates / r.wall_time)
-    return float(np.median(rates))
+    return float(np.median(rates)), 1.0 - r.moving_fraction
 
 
 def model_rate(n, material, model, steps, repeat) -> float:
@@ -246,20 +254,21 @@ def main(argv=None):
     numba_rate(32, 2, 1, 3, 1)
     numba_rate(32, 2, 1, 3, 1, split=True)
     print("million cell updates per second (median of %d runs of %d steps; an unsplit second-order step counts two "
-          "updates a cell, its two stages, a split one one)" % (a.repeat, a.steps))
+          "updates a cell, its two stages, a split one one); rest%%: share of the volume at rest at the end, one "
+          "thread" % (a.repeat, a.steps))
     hdr = (f"{'grid':>6} {'o1 1thr':>8} {'o1 all':>8} {'o2 1thr':>8} {'o2 all':>8} {'o2s 1thr':>9} {'numpy o1':>9} "
-           f"{'o1/numpy':>9}")
+           f"{'o1/numpy':>9} {'rest% o1':>8} {'o2':>5} {'o2s':>5}")
     print(hdr)
     for n in a.sizes:
         steps = max(20, a.steps * 256 * 256 // (n * n)) if n > 256 else a.steps
-        r11 = numba_rate(n, 1, 1, steps, a.repeat)
+        r11, rest1 = _timed(n, 1, 1, steps, a.repeat)
         r1a = numba_rate(n, 1, allt, steps, a.repeat)
-        r21 = numba_rate(n, 2, 1, steps, a.repeat)
+        r21, rest2 = _timed(n, 2, 1, steps, a.repeat)
         r2a = numba_rate(n, 2, allt, steps, a.repeat)
-        r2s = numba_rate(n, 2, 1, steps, a.repeat, split=True)
+        r2s, rest2s = _timed(n, 2, 1, steps, a.repeat, split=True)
         rn = numpy_rate(n, max(3, steps // 4), a.repeat) if n <= a.numpy_max else float("nan")
         print(f"{n:>5}² {r11 / 1e6:8.1f} {r1a / 1e6:8.1f} {r21 / 1e6:8.1f} {r2a / 1e6:8.1f} {r2s / 1e6:9.1f} "
-              f"{rn / 1e6:9.2f} {r11 / rn:9.1f}")
+              f"{rn / 1e6:9.2f} {r11 / rn:9.1f} {100 * rest1:5.0f} {100 * rest2:5.0f} {100 * rest2s:5.0f}")
     bw = bandwidth()
     print(f"\nyardstick and roof: a bare first-order shallow-water HLL kernel (studies.throughput.bare_hll_step) on "
           f"the same grids, one thread; memory bandwidth {bw / 1e9:.1f} GB/s (NumPy copy); the DFE kernel's rate "

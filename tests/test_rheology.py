@@ -131,15 +131,17 @@ def test_a_mixture_fluidized_throughout_runs_as_plain_shallow_water(split):
 
 
 @pytest.mark.parametrize("order,split", [(1, False), (2, False), (2, True)])
-def test_a_resting_streak_between_faster_ones_is_not_held_by_transverse_shear(order, split):
+def test_a_resting_streak_between_faster_ones_is_not_held_back_by_transverse_shear(order, split):
     """Streaks along a 35 deg plane (phi_bed 29 deg), every other row at rest between two moving ones of other
     depths and speeds.  Gravity along the bed exceeds the basal friction by ``g (sin 35 - cos 35 tan 29) = 1.2
     m/s^2`` and the plane is uniform along the streaks, so no pressure gradient acts along them.  What else
     could hold a resting streak is transverse shear, and the streaks beside it are faster on both sides: its
     two bed-normal faces are sheared the same way, the velocity has a minimum there and du/dy no sign, and a
-    shear stress on either face could only drag it forward.  So after one step every resting streak moves
-    downslope.  (The central difference of the neighbours' speeds alone saw the full resistance of the stress
-    gradient there, and held them: the grid's odd-even mode.)"""
+    shear stress on either face could only drag it forward, and what the fluxes across the streaks bring in is
+    faster material.  So after one step every resting streak moves downslope at least as fast as a block sliding
+    alone, ``u >= g (sin 35 - cos 35 tan 29) t``.  (The central difference of the neighbours' speeds alone saw
+    the full resistance of the stress gradient there, and held them or slowed them below the block: the grid's
+    odd-even mode.)"""
     ny, nx = 14, 10
     t = Terrain.plane(35.0, nx=nx, ny=ny, dx=0.01)
     rng = np.random.default_rng(5)
@@ -152,4 +154,5 @@ def test_a_resting_streak_between_faster_ones_is_not_held_by_transverse_shear(or
                  stop_at_rest=False, max_steps=1)
     resting = np.arange(1, ny - 1, 2)
     inner = slice(2, nx - 2)            # away from the walls across the streaks' ends
-    assert np.all(r.u[resting, inner] > 0.0)
+    block = G * (np.sin(np.radians(35.0)) - np.cos(np.radians(35.0)) * np.tan(np.radians(29.0))) * r.time
+    assert r.steps == 1 and np.all(r.u[resting, inner] >= block)
