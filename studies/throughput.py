@@ -1,24 +1,26 @@
 """Throughput benchmark: million cell updates per second of the numba solver against a plain NumPy twin.
 
-    python -m studies.throughput [--sizes 64 128 256 512 1024 2048] [--steps 40] [--repeat 3]
+    python -m studies.throughput [--sizes 64 128 256 512 1024 2048] [--steps 40] [--repeat 3] [--relief 0.2]
+                                 [--earth-pressure switching|isotropic]
 
 Scene: a fully wet square grid on a 35 deg plane (steeper than phi_bed = 29 deg, so a Coulomb block would slide),
-dry DFE (lambda = 0), depth 5 cm with 20 % random relief, walls on all edges.  The relief's pressure forces (k up
-to passive) push some cells uphill, where basal friction holds them: the study prints the share of the volume at
-rest at the end of each order's runs, since held faces take slower paths.  For each size it
-times ``--steps`` steps (at least 20 on grids above 256^2; median of ``--repeat`` runs, JIT compile excluded by a
-warm-up run) of first order (solver.row_sweep) and second order (solver.muscl) with one thread and with all
-threads, and the NumPy twin of the first-order step (solver.reference) in the same process.  A second table
-gives, on a wet debris grid (one thread, first order), the cost of each pore-pressure model: the run's rate with λ
-constant, with the paper's closure (snout flags and relaxation, no ramp) and with the dilatancy model
+dry DFE (lambda = 0), depth 5 cm with 20 % random relief (``--relief``), walls on all edges.  The relief's velocity
+differences from cell to cell flip a switching k between active and passive by the sign of div v, and the lateral
+pressure and transverse shear it scales hold part of the grid at rest: a few per cent at first order, most of it at
+second order (``--earth-pressure isotropic``, k = 1: every stepper's grid slides).  The study prints the share of the
+volume at rest at the end of each order's runs, since resting cells and held faces take other paths than moving
+ones.  For each size it times ``--steps`` steps (at least 20 on grids above 256^2; median of ``--repeat`` runs, JIT
+compile excluded by a warm-up run) of first order (solver.row_sweep) and second order (solver.muscl) with one thread
+and with all threads, and the NumPy twin of the first-order step (solver.reference) in the same process.  A second
+table gives, on a wet debris grid (one thread, first order), the cost of each pore-pressure model: the run's rate
+with λ constant, with the paper's closure (snout flags and relaxation, no ramp) and with the dilatancy model
 (solver.dilatancy: transport of hm and hλ by the step's mass fluxes and the source step), and the model's own
-kernels timed alone, in ns per cell update.  A third table sets the first-order rate beside an in-run yardstick,
-a bare first-order shallow-water HLL kernel written plainly in numba (:func:`bare_hll_step`), and beside the memory
-roof: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move (:func:`bytes_per_update`).
-A line then gives what a 16x larger dry margin costs (the active box skips dry cells).  The rates are whole
-runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone for the CFL
-bound and the copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 % between
-runs.
+kernels timed alone, in ns per cell update.  A third table sets the first-order rate beside an in-run yardstick, a
+bare first-order shallow-water HLL kernel written plainly in numba (:func:`bare_hll_step`), and beside the memory
+roof: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move (:func:`bytes_per_update`). A
+line then gives what a 16x larger dry margin costs (the active box skips dry cells). The rates are whole runs of
+``simulate``: they include the first step's extra sweep for its wave speeds, steps redone for the CFL bound and the
+copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 % between runs.
 """
 
 from __future__ import annotations
@@ -45,11 +47,18 @@ from .experiments import DILATANCY_DEBRIS as DILATANT
 CLOSURE = PorePressure(ramp_time=0.0, drained_snouts=True)
 
 
+# the depth's random relief from cell to cell (``--relief``), and k (``--earth-pressure``): by the sign of div v
+# (the model), whose grid-scale differences flip k between active and passive from cell to cell and hold most of
+# the second-order grid at rest at any relief from 0.005 to 0.2, or 1, with which every stepper's grid slides
+RELIEF = 0.2
+EARTH_PRESSURE = "switching"
+
+
 def wet_scene(n: int, seed: int = 0) -> tuple[Scene, Material]:
     t = Terrain.plane(35.0, nx=n, ny=n, dx=0.01)
     rng = np.random.default_rng(seed)
-    h0 = 0.05 * (1.0 + 0.2 * rng.uniform(-1, 1, size=(n, n)))
-    return Scene(t, h0), Material(phi_bed=29.0, phi_int=40.0)
+    h0 = 0.05 * (1.0 + RELIEF * rng.uniform(-1, 1, size=(n, n)))
+    return Scene(t, h0), Material(phi_bed=29.0, phi_int=40.0, earth_pressure=EARTH_PRESSURE)
 
 
 def numba_rate(n, order, threads, steps, repeat, split: bool = False) -> float:
@@ -246,7 +255,14 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=40)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--numpy-max", type=int, default=512, help="largest size timed with the NumPy twin")
+    ap.add_argument("--relief", type=float, default=0.2, help="the depth's random relief, a fraction of 5 cm")
+    ap.add_argument("--earth-pressure", choices=("switching", "isotropic"), default="switching",
+                    help="k of the wet grid: by the sign of div v, or 1")
     a = ap.parse_args(argv)
+    if not 0.0 <= a.relief < 1.0:
+        ap.error(f"--relief must lie in [0, 1), got {a.relief}")
+    global RELIEF, EARTH_PRESSURE
+    RELIEF, EARTH_PRESSURE = a.relief, a.earth_pressure
     allt = numba.config.NUMBA_NUM_THREADS
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba {numba.__version__}, "
           f"numpy {np.__version__}, {allt} numba threads available")
