@@ -136,7 +136,7 @@ def test_a_resting_streak_between_faster_ones_is_not_held_back_by_transverse_she
     depths and speeds.  Gravity along the bed exceeds the basal friction by ``g (sin 35 - cos 35 tan 29) = 1.2
     m/s^2`` and the plane is uniform along the streaks, so no pressure gradient acts along them.  What else
     could hold a resting streak is transverse shear, and the streaks beside it are faster on both sides: its
-    two bed-normal faces are sheared the same way, the velocity has a minimum there and du/dy no sign, and a
+    two bed-normal faces are sheared opposite ways, the velocity has a minimum there and du/dy no sign, the
     shear stress on either face could only drag it forward, and what the fluxes across the streaks bring in is
     faster material.  So after one step every resting streak moves downslope at least as fast as a block sliding
     alone, ``u >= g (sin 35 - cos 35 tan 29) t``.  (The central difference of the neighbours' speeds alone saw
