@@ -17,8 +17,8 @@ with λ constant, with the paper's closure (snout flags and relaxation, no ramp)
 (solver.dilatancy: transport of hm and hλ by the step's mass fluxes and the source step), and the model's own
 kernels timed alone, in ns per cell update.  A third table sets the first-order rate beside an in-run yardstick, a
 bare first-order shallow-water HLL kernel written plainly in numba (:func:`bare_hll_step`), and beside the memory
-roof: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move (:func:`bytes_per_update`). A
-line then gives what a 16x larger dry margin costs (the active box skips dry cells). The rates are whole runs of
+roof: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move (:func:`bytes_per_update`).  A
+line then gives what a 16x larger dry margin costs (the active box skips dry cells).  The rates are whole runs of
 ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone for the CFL bound and the
 copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 % between runs.
 """
@@ -68,8 +68,8 @@ def numba_rate(n, order, threads, steps, repeat, split: bool = False) -> float:
 
 
 def _timed(n, order, threads, steps, repeat, split: bool = False) -> tuple[float, float]:
-    """(rate, share of the volume at rest at the end): resting cells take the scalar paths of the held faces, so
-    the rate is only comparable between runs whose grids are as much at rest."""
+    """(rate, share of the volume at rest at the end): resting cells and held faces take other paths than moving
+    ones, so the rate is only comparable between runs whose grids are as much at rest."""
     numba.set_num_threads(threads)
     scene, mat = wet_scene(n)
     rates = []
