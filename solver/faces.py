@@ -3,8 +3,9 @@
 Both the first-order row sweep and the second-order MUSCL passes run a vector pass in select form over the
 ordinary faces (HLLC between two fluid cells, :func:`solver.riemann.hllc_select`) and call :func:`face_flux` for
 the faces it leaves (walls, edges, faces that touch a cell at rest or are held), so a face is treated the same
-way by every scheme; the hold decision is written once (:func:`rest_hold_of`, :func:`one_side_hold`, in select
-form, so that the second-order vector pass decides with it too).
+way by every scheme; the hold decision is written once (:func:`rest_hold_of`, :func:`one_side_hold`, brought
+together by :func:`select_hold`, in select form, so that the vector passes decide with it too), and so is the
+held flux (:func:`held_flux`, from :func:`mean_pressure`, :func:`held_speed` and :func:`is_contact`).
 
 The static hold (``physics.md`` sec. 6, extended here to every face that touches resting material)
     HLLC knows the pressure jump across a face but not the gravity along the bed or the Coulomb resistance, which
@@ -146,6 +147,17 @@ def one_side_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
+def select_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry):
+    """The hold that :func:`face_flux` decides for a face between two fluid cells at the start of a step, in
+    select form for the vector passes (the row sweep's and :mod:`solver.muscl`'s): :func:`rest_hold_of` where
+    both sides rest, :func:`one_side_hold` where one does (``fh``: the face's HLLC mass flux), else
+    ``NOT_HELD``."""
+    both = rest_hold_of(hL, hR, drive, resist)
+    one = one_side_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
+    return both if (restL & restR) else (one if restL != restR else NOT_HELD)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
 def face_hold(hL, unL, utL, lamL, kgL, gnL, fricL, hR, unR, utR, lamR, kgR, gnR, fricR, dist, h_dry):
     """The hold of a face between two fluid cells as the first-order step decides it from the cell states
     (arguments as :func:`face_flux`; walls and edges are never held), without the face's flux where it is not
@@ -163,6 +175,27 @@ def face_hold(hL, unL, utL, lamL, kgL, gnL, fricL, hR, unR, utR, lamR, kgR, gnR,
 
 
 @njit(inline="always", cache=True, error_model="numpy")
+def mean_pressure(hL, kgL, hR, kgR):
+    """``(P_L + P_R) / 2`` with ``P = kappa g_z h^2 / 2``: the normal stress through a face held between two
+    resting cells (:func:`held_flux`)."""
+    return 0.25 * (kgL * hL * hL + kgR * hR * hR)
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def held_speed(hL, kgL, hR, kgR):
+    """``sqrt(max(kappa g_z h))`` of the two sides: the wave speed a held face reports for the time step."""
+    return math.sqrt(max(kgL * hL, kgR * hR))
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def is_contact(hold, hL, hR, h_dry):
+    """Whether a held face is a rigid contact for the step (``closed``, :func:`solver.sources.no_penetration`):
+    every face held with one side moving, and a face held between resting cells where both are wet (dry bed is
+    no contact: a front cell at rest is pushed on by the flow behind it)."""
+    return (hold != HELD_BOTH) | ((hL > h_dry) & (hR > h_dry))
+
+
+@njit(inline="always", cache=True, error_model="numpy")
 def held_flux(kind, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
     """Flux of a held face (``kind`` one of the ``HELD_*``): no mass crosses, and both sides feel the same normal
     stress, so that resting material leans on its neighbours (a pile on a slope steeper than phi_bed is held by
@@ -174,14 +207,14 @@ def held_flux(kind, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
       which is all the resting side can lean on: against a thin film, next to nothing.
 
     Returns ``(F_h, F_n, F_t, F_lambda, s_max)``."""
-    s = math.sqrt(max(kgL * hL, kgR * hR))
+    s = held_speed(hL, kgL, hR, kgR)
     if kind == HELD_RIGHT:          # left side moving: it meets a wall
         _, fw, _, _, sw = hllc(hL, unL, utL, lamL, kgL, hL, -unL, utL, lamL, kgL, h_dry)
         return 0.0, fw, 0.0, 0.0, max(s, sw)
     if kind == HELD_LEFT:           # right side moving
         _, fw, _, _, sw = hllc(hR, -unR, utR, lamR, kgR, hR, unR, utR, lamR, kgR, h_dry)
         return 0.0, fw, 0.0, 0.0, max(s, sw)
-    return 0.0, 0.25 * (kgL * hL * hL + kgR * hR * hR), 0.0, 0.0, s
+    return 0.0, mean_pressure(hL, kgL, hR, kgR), 0.0, 0.0, s
 
 
 @njit(inline="always", cache=True, error_model="numpy")
@@ -218,10 +251,7 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
             hold = NOT_HELD
         if hold != NOT_HELD:
             fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
-            # a contact between resting wet cells is rigid; dry bed is no contact (a front cell at rest is
-            # pushed on by the flow behind it)
-            contact = hold != HELD_BOTH or (hL > h_dry and hR > h_dry)
-            return fh, fn, ft, fl, 1.0 if contact else 0.0, s, hold
+            return fh, fn, ft, fl, 1.0 if is_contact(hold, hL, hR, h_dry) else 0.0, s, hold
         if second:
             hLf, uLf, vLf, hRf, uRf, vRf = face_states(hLL, uLL, vLL, hL, unL, utL, kgL,
                                                        hR, unR, utR, kgR, hRR, uRR, vRR, nu[0], nu[1])

@@ -38,7 +38,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .faces import cell_face_states, face_flux, face_hold, one_side_hold, rest_hold_of
+from .faces import cell_face_states, face_flux, face_hold, rest_hold_of, select_hold
 from .riemann import face_balance, hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
@@ -285,9 +285,7 @@ def _vector_face(PL, iL, PR, iR, un, ut, gn, length, dist, tanphi, h_dry, decide
     restR = (unR == 0.0) & (utR == 0.0)
     drive, resist = face_balance(hL, kgL, PL[gn, iL], (1.0 - lamL) * tanphi * PL[PGZ, iL],
                                  hR, kgR, PR[gn, iR], (1.0 - lamR) * tanphi * PR[PGZ, iR], dist)
-    both = rest_hold_of(hL, hR, drive, resist)
-    one = one_side_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
-    decided = both if (restL & restR) else (one if restL != restR else NOT_HELD)
+    decided = select_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
     hold = decided if decide else was_held
     w = length * max(PL[PINVA, iL], PR[PINVA, iR])
     return fh, fn, ft, fl, spd * w, hold, inL & inR & (hold == NOT_HELD)

@@ -12,7 +12,8 @@ primitives, two rows of coefficients and two rows of y-face fluxes, and per grid
 3. computes the fluxes through the y faces between rows j and j+1 and through the x faces of row j: a vector
    pass with the select-form HLLC over every face, then a scalar pass with :func:`solver.faces.face_flux` over
    walls, edges and faces between cells at rest (the static Coulomb hold);
-4. updates row j, sources included, and reduces its statistics.
+4. updates row j, sources included (three loops over the row: the flux balance with gravity, transverse shear,
+   the resistances), and reduces its statistics.
 
 Layout, which is what makes the loops vectorise: the columns are cut into strips of ``TW`` cells, and every
 scratch row of a strip, as well as every row of the static fields (gravity, curvature, areas, wall flag, face
@@ -38,7 +39,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .faces import face_flux, one_side_hold, rest_hold_of
+from .faces import face_flux, held_speed, is_contact, mean_pressure, select_hold
 from .riemann import face_balance, hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
@@ -63,6 +64,10 @@ NRING = 13
 # ring of coefficients: k_ap, kappa g_z, c = sqrt(kg h), P = kg h^2 / 2 (both of the depth zeroed below h_dry)
 K_K, K_KG, K_C, K_P = range(4)
 NK = 4
+
+# what a step runs, in order: step_rows(upto=k) stops each row after stage k, which only the throughput study's
+# profile of a step uses (studies.throughput.stage_costs); a step cut short writes no state
+UPTO_GATHER, UPTO_COEFFICIENTS, UPTO_Y_FACES, UPTO_X_FACES, UPTO_UPDATE, UPTO_ALL = range(1, 7)
 
 _JIT = dict(cache=True, error_model="numpy")
 # Flat offsets are cast to unsigned before indexing: numba adds a negative-index wrap-around to every signed
@@ -179,6 +184,24 @@ def _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, c_fac, tracer, R, s):
 
 
 @njit(inline="always", **_JIT)
+def _neighbour(R, r, c, f, own, h_dry):
+    """Field f of column c of the ring slot at offset r where that cell is wet fluid, else ``own``.  Both loads
+    are made whatever the cell (every column of a slot is readable): a load under a condition is a masked load
+    in the vector loop."""
+    x = R[_u(r + f * W + c)]
+    fluid = (R[_u(r + R_WALL * W + c)] == 0.0) & (R[_u(r + R_H * W + c)] > h_dry)
+    return x if fluid else own
+
+
+@njit(inline="always", **_JIT)
+def _unless_wall(R, r, c, f, own):
+    """Field f of column c of the ring slot at offset r unless that cell is a wall, else ``own`` (loaded
+    whatever the cell, as :func:`_neighbour`)."""
+    x = R[_u(r + f * W + c)]
+    return x if R[_u(r + R_WALL * W + c)] == 0.0 else own
+
+
+@njit(inline="always", **_JIT)
 def _store_k(R, K, r0, k0, c, k, gz, h_dry):
     h = R[_u(r0 + R_H * W + c)]
     lm = R[_u(r0 + R_LAM * W + c)]
@@ -218,10 +241,10 @@ def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass,
         v = R[_u(r0 + R_V * W + c)]
         e = c + 1
         w = c - 1
-        ue = R[_u(r0 + R_U * W + e)] if (R[_u(r0 + R_WALL * W + e)] == 0.0 and R[_u(r0 + R_H * W + e)] > h_dry) else u
-        uw = R[_u(r0 + R_U * W + w)] if (R[_u(r0 + R_WALL * W + w)] == 0.0 and R[_u(r0 + R_H * W + w)] > h_dry) else u
-        vn = R[_u(rN + R_V * W + c)] if (R[_u(rN + R_WALL * W + c)] == 0.0 and R[_u(rN + R_H * W + c)] > h_dry) else v
-        vs = R[_u(rS + R_V * W + c)] if (R[_u(rS + R_WALL * W + c)] == 0.0 and R[_u(rS + R_H * W + c)] > h_dry) else v
+        ue = _neighbour(R, r0, e, R_U, u, h_dry)
+        uw = _neighbour(R, r0, w, R_U, u, h_dry)
+        vn = _neighbour(R, rN, c, R_V, v, h_dry)
+        vs = _neighbour(R, rS, c, R_V, v, h_dry)
         div = (ue - uw) + (vn - vs)
         tol = R[_u(r0 + R_BAND * W + c)]
         k = lateral_stress_k(div, tol, k_act, k_pass)
@@ -242,9 +265,10 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n
     ``sbR``); ``un``/``ut`` are the offsets of the normal and tangential velocity rows, ``lenf``, ``distf`` and
     ``gf`` those of the right cell's face length and distance and of the gravity along the face normal.  Fluxes
     go to column ``c0 + k`` of Y.  The static hold of :func:`solver.faces.face_flux` is decided here in select
-    form, and a face held between two resting cells gets its held flux (:func:`solver.faces.held_flux`: no mass,
-    the mean pressure, a contact where both are wet); walls and faces held with one side moving, whose flux is
-    that side's wall flux, are flagged in ``Y[FX]`` for :func:`_fix_faces`."""
+    form (:func:`solver.faces.select_hold`), and a face held between two resting cells gets its held flux
+    (:func:`solver.faces.held_flux`: no mass, the mean pressure, a contact where both are wet); walls and faces
+    held with one side moving, whose flux is that side's wall flux, are flagged in ``Y[FX]`` for
+    :func:`_fix_faces`."""
     for m in range(n):
         a = c0 + m
         b = a + d
@@ -266,14 +290,16 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n
         drive, resist = face_balance(hL, kgL, St[_u(sbL + gf + a)], (1.0 - lamL) * tanphi * St[_u(sbL + S_GZ * W + a)],
                                      hR, kgR, St[_u(sbR + gf + b)], (1.0 - lamR) * tanphi * St[_u(sbR + S_GZ * W + b)],
                                      St[_u(sbR + distf + b)])
-        both = (restL & restR) & (rest_hold_of(hL, hR, drive, resist) == HELD_BOTH)
-        one = (restL != restR) & (one_side_hold(restL, restR, hL, uL, hR, uR, fh, drive, resist, h_dry) != NOT_HELD)
+        hold = select_hold(restL, restR, hL, uL, hR, uR, fh, drive, resist, h_dry)
+        both = hold == HELD_BOTH
+        one = (hold != NOT_HELD) & (hold != HELD_BOTH)
+        # held between two resting cells: solver.faces.held_flux, whose other kinds are left to _fix_faces
         Y[_u(FH * W + a)] = 0.0 if both else fh
-        Y[_u(FN * W + a)] = 0.25 * (kgL * hL * hL + kgR * hR * hR) if both else fn
+        Y[_u(FN * W + a)] = mean_pressure(hL, kgL, hR, kgR) if both else fn
         Y[_u(FT * W + a)] = 0.0 if both else ft
         Y[_u(FL * W + a)] = 0.0 if both else fl
-        Y[_u(FC * W + a)] = 1.0 if both & (hL > h_dry) & (hR > h_dry) else 0.0
-        sp = math.sqrt(max(kgL * hL, kgR * hR)) if both else sp
+        Y[_u(FC * W + a)] = 1.0 if both & is_contact(HELD_BOTH, hL, hR, h_dry) else 0.0
+        sp = held_speed(hL, kgL, hR, kgR) if both else sp
         ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) & (not one)
         wgt = St[_u(sbR + lenf + b)] * max(St[_u(sbL + S_INVA * W + a)], St[_u(sbR + S_INVA * W + b)])
         Y[_u(FS * W + a)] = sp * wgt if ordinary else 0.0
@@ -343,10 +369,24 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
     """First-order update of the box cells of one row: the flux balance, then the sources of
     :mod:`solver.sources`, into ``O`` rows 0-3 (h, hu, hv, h lambda) and the clipped volume into row 4.
     Written with selects: a wall keeps its state, a dry cell loses its momentum.  ``gS``/``gN``: offsets in G
-    of the south and north y faces; ``sb``/``sbN``: static rows of this row and the one above."""
+    of the south and north y faces; ``sb``/``sbN``: static rows of this row and the one above.
+
+    Three loops over the row, in the order of the fractional steps: the balance and gravity
+    (:func:`_balance_row`), transverse shear (:func:`_shear_row`), then the contacts, friction, drag and the speed
+    limit (:func:`_resist_row`), each reading what the one before left in ``O`` (in L1); a scene without
+    transverse shear runs no loop of it.  The results are the same bit for bit as those of the one loop this
+    replaces, and the time the same within the noise (docs/kernels.md)."""
+    _balance_row(R, K, St, Y, G, gS, gN, sC, ks, sb, sbN, la, mt, dt, h_tol, do_y, tracer, O)
+    if transverse:
+        _shear_row(R, K, St, sS, sC, sN, ks, sb, la, mt, dt, sin_phi_int, do_y, O)
+    _resist_row(R, St, Y, G, gS, gN, sS, sC, sN, sb, la, mt, dt, tanphi, visc, turb, h_dry, do_y, curvature, O)
+
+
+@njit(**_JIT)
+def _balance_row(R, K, St, Y, G, gS, gN, sC, ks, sb, sbN, la, mt, dt, h_tol, do_y, tracer, O):
+    """The flux balance of each cell (x faces, then y faces), the clipping of round-off negative depths and the
+    impulse of gravity along the bed, into ``O`` (walls not yet restored)."""
     r0 = sC * NRING * W
-    rS = sS * NRING * W
-    rN = sN * NRING * W
     k0 = ks * NK * W
     for n in range(mt):
         c = la + n
@@ -380,37 +420,60 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
         if tracer:
             hl = R[_u(r0 + R_HL * W + c)] - cdt * dl
         clip = h < 0.0 and h > -h_tol
-        clipped = -h * St[_u(sb + S_AREA * W + c)] if clip else 0.0
+        O[_u(4 * W + c)] = -h * St[_u(sb + S_AREA * W + c)] if clip else 0.0
         h = 0.0 if clip else h
-        hl = 0.0 if clip else hl
-        # sources
-        mx = gravity_along_bed(mx, St[_u(sb + S_GX * W + c)], h, dt)
-        my = gravity_along_bed(my, St[_u(sb + S_GY * W + c)], h, dt)
+        O[_u(c)] = h
+        O[_u(W + c)] = gravity_along_bed(mx, St[_u(sb + S_GX * W + c)], h, dt)
+        O[_u(2 * W + c)] = gravity_along_bed(my, St[_u(sb + S_GY * W + c)], h, dt)
+        O[_u(3 * W + c)] = 0.0 if clip else hl
+
+
+@njit(**_JIT)
+def _shear_row(R, K, St, sS, sC, sN, ks, sb, la, mt, dt, sin_phi_int, do_y, O):
+    """Transverse shear (:func:`solver.sources.transverse_shear`) on the momenta in ``O``, from central
+    differences of the state the step started from (one-sided next to walls and edges)."""
+    r0 = sC * NRING * W
+    rS = sS * NRING * W
+    rN = sN * NRING * W
+    k0 = ks * NK * W
+    for n in range(mt):
+        c = la + n
+        h = O[_u(c)]
+        k = K[_u(k0 + K_K * W + c)]
+        pc = R[_u(r0 + R_STRESS * W + c)]
+        uc = R[_u(r0 + R_U * W + c)]
+        vc = R[_u(r0 + R_V * W + c)]
+        band = R[_u(r0 + R_BAND * W + c)]
+        if do_y:
+            pn = _unless_wall(R, rN, c, R_STRESS, pc)
+            un = _unless_wall(R, rN, c, R_U, uc)
+            ps = _unless_wall(R, rS, c, R_STRESS, pc)
+            us = _unless_wall(R, rS, c, R_U, uc)
+            O[_u(W + c)] = transverse_shear(O[_u(W + c)], dt, sin_phi_int, k, h,
+                                            abs(pn - ps) * St[_u(sb + S_IDY * W + c)], us, uc, un, band)
+        pe = _unless_wall(R, r0, c + 1, R_STRESS, pc)
+        ve = _unless_wall(R, r0, c + 1, R_V, vc)
+        pw = _unless_wall(R, r0, c - 1, R_STRESS, pc)
+        vw = _unless_wall(R, r0, c - 1, R_V, vc)
+        O[_u(2 * W + c)] = transverse_shear(O[_u(2 * W + c)], dt, sin_phi_int, k, h,
+                                            abs(pe - pw) * St[_u(sb + S_IDX * W + c)], vw, vc, ve, band)
+
+
+@njit(**_JIT)
+def _resist_row(R, St, Y, G, gS, gN, sS, sC, sN, sb, la, mt, dt, tanphi, visc, turb, h_dry, do_y, curvature, O):
+    """The reaction of walls and held faces, basal friction with the drags, and the speed limit on the momenta
+    in ``O``; then the walls get their own state back and dry cells lose their momentum."""
+    r0 = sC * NRING * W
+    rS = sS * NRING * W
+    rN = sN * NRING * W
+    for n in range(mt):
+        c = la + n
+        w = c - 1
+        e = c + 1
+        h = O[_u(c)]
+        mx = O[_u(W + c)]
+        my = O[_u(2 * W + c)]
         lm = R[_u(r0 + R_LAM * W + c)]
-        if transverse:
-            # central differences of the state the step started from (one-sided next to walls and edges)
-            k = K[_u(k0 + K_K * W + c)]
-            pc = R[_u(r0 + R_STRESS * W + c)]
-            uc = R[_u(r0 + R_U * W + c)]
-            vc = R[_u(r0 + R_V * W + c)]
-            band = R[_u(r0 + R_BAND * W + c)]
-            if do_y:
-                fN = R[_u(rN + R_WALL * W + c)] == 0.0
-                fS = R[_u(rS + R_WALL * W + c)] == 0.0
-                pn = R[_u(rN + R_STRESS * W + c)] if fN else pc
-                un = R[_u(rN + R_U * W + c)] if fN else uc
-                ps = R[_u(rS + R_STRESS * W + c)] if fS else pc
-                us = R[_u(rS + R_U * W + c)] if fS else uc
-                mx = transverse_shear(mx, dt, sin_phi_int, k, h, abs(pn - ps) * St[_u(sb + S_IDY * W + c)],
-                                      us, uc, un, band)
-            fE = R[_u(r0 + R_WALL * W + e)] == 0.0
-            fW = R[_u(r0 + R_WALL * W + w)] == 0.0
-            pe = R[_u(r0 + R_STRESS * W + e)] if fE else pc
-            ve = R[_u(r0 + R_V * W + e)] if fE else vc
-            pw = R[_u(r0 + R_STRESS * W + w)] if fW else pc
-            vw = R[_u(r0 + R_V * W + w)] if fW else vc
-            my = transverse_shear(my, dt, sin_phi_int, k, h, abs(pe - pw) * St[_u(sb + S_IDX * W + c)],
-                                  vw, vc, ve, band)
         # the reaction of walls and held faces first: friction resists only what they leave
         if do_y:
             mx, my = no_penetration(mx, my, Y[_u(FC * W + w)], Y[_u(FC * W + c)], G[_u(gS + FC * W + c)],
@@ -435,20 +498,22 @@ def _update_row(R, K, St, Y, G, gS, gN, sS, sC, sN, ks, sb, sbN, la, mt, dt, tan
         mx, my = speed_limit(mx, my, h, sig + dt * math.sqrt(gx * gx + gy * gy))
         wet = h > h_dry
         wall = R[_u(r0 + R_WALL * W + c)] != 0.0
+        hs, hus, hvs, hls = R[_u(r0 + R_H * W + c)], R[_u(r0 + R_HU * W + c)], R[_u(r0 + R_HV * W + c)], \
+            R[_u(r0 + R_HL * W + c)]
         O[_u(c)] = hs if wall else h
-        O[_u(W + c)] = R[_u(r0 + R_HU * W + c)] if wall else (mx if wet else 0.0)
-        O[_u(2 * W + c)] = R[_u(r0 + R_HV * W + c)] if wall else (my if wet else 0.0)
-        O[_u(3 * W + c)] = R[_u(r0 + R_HL * W + c)] if wall else hl
-        O[_u(4 * W + c)] = 0.0 if wall else clipped
+        O[_u(W + c)] = hus if wall else (mx if wet else 0.0)
+        O[_u(2 * W + c)] = hvs if wall else (my if wet else 0.0)
+        O[_u(3 * W + c)] = hls if wall else O[_u(3 * W + c)]
+        O[_u(4 * W + c)] = 0.0 if wall else O[_u(4 * W + c)]
 
 
 @njit(fastmath={"nnan", "nsz", "reassoc"}, **_JIT)
 def _row_stats(O, R, sC, St, sb, la, mt, ca, h_film, out):
     """Statistics of one updated row (the ``ST_*`` columns of :mod:`solver.state`, into ``out``): least depth,
     any momentum, any depth changed and the kinetic energy per unit density (of cells thicker than ``h_film``),
-    the moving volume, first and last column with mass, clipped volume.  One loop of sums and minima, which
-    fastmath lets vectorise (the order of the sums differs from the passes'), and two scans from the ends for the
-    columns with mass."""
+    the moving volume, first and last column with mass, clipped volume.  A loop of sums and one of the minimum,
+    which fastmath lets vectorise (the order of the sums differs from the passes'), and two scans from the ends
+    for the columns with mass."""
     r0 = sC * NRING * W
     hmin = np.inf
     moving = 0.0
@@ -461,16 +526,19 @@ def _row_stats(O, R, sC, St, sb, la, mt, ca, h_film, out):
         h = O[_u(c)]
         mx = O[_u(W + c)]
         my = O[_u(2 * W + c)]
-        hmin = min(hmin, h)
-        mov = mx != 0.0 or my != 0.0
+        mov = (mx != 0.0) | (my != 0.0)
         thick = h > h_film
         h_old = R[_u(r0 + R_H * W + c)]
-        moving += 1.0 if (mov and thick) else 0.0
-        changed += 1.0 if (h != h_old and (thick or h_old > h_film)) else 0.0
+        moving += 1.0 if mov & thick else 0.0
+        changed += 1.0 if (h != h_old) & (thick | (h_old > h_film)) else 0.0
         a = St[_u(sb + S_AREA * W + c)]
-        ke += 0.5 * (mx * mx + my * my) / (h if mov else 1.0) * a if (mov and thick) else 0.0
+        ke += 0.5 * (mx * mx + my * my) / (h if mov else 1.0) * a if mov & thick else 0.0
         moving_vol += h * a if mov else 0.0
         clipped += O[_u(4 * W + c)]
+    # the minimum in a loop of its own: beside the sums it kept LLVM from vectorising the loop, and the
+    # short-circuit `and`/`or` above are written `&`/`|` for the same reason
+    for n in range(mt):
+        hmin = min(hmin, O[_u(la + n)])
     ilo = 0
     while ilo < mt and not O[_u(la + ilo)] > 0.0:
         ilo += 1
@@ -505,8 +573,9 @@ def _keep_y(G, g, la, mt, ca, jf, mfy):
 @njit(**_JIT)
 def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k_pass, mode, tanphi, sin_phi_int,
                 visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature,
-                transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx, mfy):
-    """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row)."""
+                transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx, mfy, upto):
+    """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row);
+    each row stops after stage ``upto`` (``UPTO_*``)."""
     ny, nx = q.shape[1], q.shape[2]
     la = ca - t * TW + 2
     c_fac = max(1.0, k_pass)
@@ -530,10 +599,14 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
     x_hi = ca + mt == nx and open_x_hi
     for j in range(ja, jb):
         _gather_row(q, lam, kap, St, t, j + 2, ca, la, mt, h_dry, c_fac, tracer, R, (j + 2) % 4)
+        if upto < UPTO_COEFFICIENTS:
+            continue
         _coefficients_row(R, K, St, t, ny, (j + 1) % 4, j % 4, (j + 2) % 4, (j + 1) % 2, j + 1, la, mt, k_act,
                           k_pass, mode, h_dry, strain_k, dt_prev)
         gS = (j % 2) * NFLUX * W
         gN = ((j + 1) % 2) * NFLUX * W
+        if upto < UPTO_Y_FACES:
+            continue
         if do_y:
             rate_y_t[t, j + 1] = _y_faces(R, K, St, t, ny, j + 1, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G,
                                           gN)
@@ -544,6 +617,8 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
         r0 = sC * NRING * W
         k0 = kC * NK * W
         sb = _srow(t, ny, j)
+        if upto < UPTO_X_FACES:
+            continue
         _faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, la - 1, 1,
                mt + 1, tanphi, h_dry, Y)
         _fix_faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, la - 1, 1,
@@ -553,8 +628,12 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
         if keep_mass_flux:
             for n in range(mt + 1):         # local face la - 1 + n is grid x face ca + n
                 mfx[j, _u(ca + n)] = Y[_u(FH * W + la - 1 + n)]
+        if upto < UPTO_UPDATE:
+            continue
         _update_row(R, K, St, Y, G, gS, gN, (j - 1) % 4, sC, (j + 1) % 4, kC, sb, _srow(t, ny, j + 1), la, mt, dt,
                     tanphi, sin_phi_int, visc, turb, h_dry, h_tol, do_y, curvature, transverse, tracer, O)
+        if upto < UPTO_ALL:
+            continue
         _row_stats(O, R, sC, St, sb, la, mt, ca, h_film, st)
         out = 0.0
         if x_lo:
@@ -577,7 +656,8 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
 @njit(parallel=True, **_JIT)
 def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, turb, h_dry, h_tol,
               h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse, tracer, strain_k,
-              dt_prev, dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y, keep_mass_flux, mfx, mfy):
+              dt_prev, dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y, keep_mass_flux, mfx, mfy,
+              upto=UPTO_ALL):
     """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
 
     The box is cut into strips of TW columns and each strip into ``nthreads`` blocks of rows, one task each.
@@ -586,7 +666,8 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
     ``strain_k > 0`` the new k into ``kap_out``; with ``keep_mass_flux`` the mass flux h v_n of every x face of the
     box into ``mfx[j, f]`` (face f between columns f-1 and f) and of every y face into ``mfy[f, i]``, for what
     carries its own fields with the flow (:mod:`solver.dilatancy`).  ``dt = 0`` computes only the rates (and
-    ``qn = q``)."""
+    ``qn = q``).  ``upto < UPTO_ALL`` stops every row after that stage, to time the stages (then nothing of the
+    step's output is a result)."""
     nrows = j1 - j0
     t0 = i0 // TW
     nt = (i1 - 1) // TW + 1 - t0
@@ -603,7 +684,7 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
             _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, cb - ca, ja, jb, ch == 0, k_act, k_pass, mode, tanphi,
                         sin_phi_int, visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
                         curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx,
-                        mfy)
+                        mfy, upto)
     _reduce_strips(stats_t, rate_y_t, t0, t0 + nt, j0, j1, do_y, stats, rate_y)
 
 

@@ -32,7 +32,7 @@ import numpy as np
 from .box import copy_box
 from .muscl import cell_coefficients, update, x_fluxes, x_holds, y_fluxes, y_holds
 from .plan import Setup, State
-from .row_sweep import n_strips, pack_static, step_rows
+from .row_sweep import UPTO_ALL, n_strips, pack_static, step_rows
 from .state import (DIST, FH, GX, GY, GZ, INVA, LEN, NFLUX, NPRIM, NSTAT, PAREA, PGBED, PGX, PGY, PGZ, PIDX, PIDY,
                     PINVA, PWALL, PWX, PWY, ST_HMIN, ST_OUT, ST_RATE_X)
 
@@ -79,15 +79,17 @@ class FirstOrder(_Stepper):
         self.kap_next = np.ones((ny, nx)) if setup.k_strain > 0.0 else np.ones((1, 1))
         self.rate_prev = None
 
-    def advance(self, box, dt: float):
+    def advance(self, box, dt: float, upto: int = UPTO_ALL):
         """One step of length dt from the state into :attr:`qn`; returns ``(outflow volume, positivity ok,
-        rate of the state)``.  ``dt = 0`` computes only the rate."""
+        rate of the state)``.  ``dt = 0`` computes only the rate.  ``upto`` cuts every row of the step after a
+        stage (:mod:`solver.row_sweep`'s ``UPTO_*``), to time the stages: the result is then not a step."""
         s, q, p = self.setup, self.state, self
         j0, j1, i0, i1 = box
         step_rows(q.q, p.qn, q.lam, q.kap, p.kap_next, p.static, s.k_act, s.k_pass, s.mode, s.tanphi,
                   s.sin_phi_int, s.visc, s.turb, s.h_dry, s.h_tol, s.h_film, s.open_x[0], s.open_x[1], s.open_y[0],
                   s.open_y[1], s.do_y, s.curvature, s.transverse, s.tracer, s.k_strain, q.dt_prev, dt, j0, j1, i0, i1,
-                  numba.get_num_threads(), p.stats_t, p.rate_y_t, p.stats, p.rate_y, p.keep_mass_flux, p.mfx, p.mfy)
+                  numba.get_num_threads(), p.stats_t, p.rate_y_t, p.stats, p.rate_y, p.keep_mass_flux, p.mfx, p.mfy,
+                  upto)
         st = p.stats[j0:j1]
         rate = float(st[:, ST_RATE_X].max()) + (float(p.rate_y[j0:j1 + 1].max()) if s.do_y else 0.0)
         return dt * float(st[:, ST_OUT].sum()), float(st[:, ST_HMIN].min()) >= 0.0, rate

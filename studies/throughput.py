@@ -18,9 +18,11 @@ with λ constant, with the paper's closure (snout flags and relaxation, no ramp)
 kernels timed alone, in ns per cell update.  A third table sets the first-order rate beside an in-run yardstick, a
 bare first-order shallow-water HLL kernel written plainly in numba (:func:`bare_hll_step`), and beside the memory
 roof: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move (:func:`bytes_per_update`).  A
-line then gives what a 16x larger dry margin costs (the active box skips dry cells).  The rates are whole runs of
-``simulate``: they include the first step's extra sweep for its wave speeds, steps redone for the CFL bound and the
-copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 % between runs.
+fourth table gives where a first-order step's time goes: the step cut after each of its stages
+(:func:`stage_costs`).  A line then gives what a 16x larger dry margin costs (the active box skips dry cells).  The
+rates are whole runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone
+for the CFL bound and the copy of each new state.  Ratios are computed within this run only; the host drifts
+15-20 % between runs.
 """
 
 from __future__ import annotations
@@ -37,6 +39,7 @@ import numpy as np
 from solver import Dilatancy, Material, PorePressure, Scene, Terrain, reference, simulate
 from solver.plan import initial_state, make_setup
 from solver.processes import pore_pressure_process
+from solver.row_sweep import UPTO_ALL
 from solver.steppers import make_stepper
 
 from .experiments import DEBRIS, DILATANCY
@@ -113,6 +116,36 @@ def process_ns(n, material, model, calls, repeat) -> float:
             pore.after_step(state, setup, dt * (k + 1), dt * (k + 2), box, stepper)
         times.append(time.perf_counter() - t0)
     return float(np.median(times)) / (calls * n * n) * 1e9
+
+
+# what solver.row_sweep's step runs, in order (its UPTO_GATHER .. UPTO_ALL); stage_costs times a step cut after each
+STAGES = ("gather the primitives", "k_ap and the wave coefficients", "y faces", "x faces",
+          "update: flux balance, sources", "statistics, copy-out")
+assert len(STAGES) == UPTO_ALL
+
+
+def stage_costs(n, calls, repeat) -> list[float]:
+    """ns per cell of a first-order step of the wet grid (one thread, after 20 steps) cut after each of its
+    stages (``upto`` of :func:`solver.row_sweep.step_rows`, 1 .. len(STAGES)), median of ``repeat`` rounds of
+    ``calls`` calls of each cut, the cuts interleaved.  A cut step's output is not a state and is never accepted.
+    The differences between successive cuts are what each stage costs; a face stage includes its scalar pass."""
+    numba.set_num_threads(1)
+    scene, mat = wet_scene(n)
+    setup = make_setup(scene, mat, 1)
+    state = initial_state(scene, mat, setup)
+    stepper = make_stepper(setup, state)
+    box = (0, n, 0, n)
+    for _ in range(20):
+        stepper.step(box, 1e9)
+    dt = state.dt_prev
+    times = [[] for _ in STAGES]
+    for _ in range(repeat):
+        for k in range(len(STAGES)):
+            for _ in range(calls):
+                t0 = time.perf_counter()
+                stepper.advance(box, dt, upto=k + 1)
+                times[k].append(time.perf_counter() - t0)
+    return [float(np.median(t)) / (n * n) * 1e9 for t in times]
 
 
 @numba.njit(cache=True, error_model="numpy", fastmath=False)
@@ -299,8 +332,15 @@ def main(argv=None):
         b1, b2 = bytes_per_update(n, 1), bytes_per_update(n, 2)
         print(f"{n:>5}² {rb / 1e6:9.1f} {r11 / 1e6:8.1f} {r11 / rb:8.2f} {b1:9d} {bw / b1 / 1e6:8.0f} {b2:9d} "
               f"{bw / b2 / 1e6:8.0f}")
-    numba.set_num_threads(allt)
-    numba.set_num_threads(1)
+    n_stage = 256 if 256 in a.sizes else min(a.sizes)
+    cum = stage_costs(n_stage, 20, a.repeat)
+    print(f"\nwhere a first-order step's time goes, {n_stage}², one thread: ns per cell of the step cut after each "
+          f"stage (solver.row_sweep.step_rows, upto), and the stage's own share")
+    print(f"{'stage':>32} {'ns/cell':>8} {'this stage':>11} {'share':>6}")
+    prev = 0.0
+    for name, c in zip(STAGES, cum):
+        print(f"{name:>32} {c:8.1f} {c - prev:11.1f} {100 * (c - prev) / cum[-1]:5.0f}%")
+        prev = c
     ws, wb, eff = margin_cost(a.repeat)
     print(f"\ndry margin, one thread, first order: a release on 100 x 50 cells {ws * 1e3:.1f} ms, the same with a 16x "
           f"larger dry margin (400 x 200) {wb * 1e3:.1f} ms ({wb / ws:.2f}x); effective rate of the big grid "

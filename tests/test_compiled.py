@@ -242,8 +242,9 @@ def test_check_never_raises(monkeypatch):
 # Vectorisation of the first-order loop
 # --------------------------------------------------------------------------------------------------------------
 
-# The row sweep's vector face pass and its row update: most of a first-order step's time.
-VECTOR_KERNELS = ("_faces", "_update_row")
+# The row sweep's loops over a row: its coefficients, the vector face pass, the three loops of the update and the
+# statistics, which are all of a first-order step's time but the gather.
+VECTOR_KERNELS = ("_coefficients_row", "_faces", "_balance_row", "_shear_row", "_resist_row", "_row_stats")
 # Packed double-precision arithmetic on 256- or 512-bit registers (AT&T or Intel syntax).
 _PACKED = re.compile(r"^\s*v(?:add|sub|mul|div|sqrt|max|min|fn?madd\d*|fn?msub\d*)pd\s[^\n#]*%?[yz]mm\d", re.M)
 MIN_PACKED = 4   # the vectorised kernels have 70 and 94 (numba 0.68, AVX-512 host); scalar code has none
