@@ -10,8 +10,9 @@ primitives, two rows of coefficients and two rows of y-face fluxes, and per grid
 2. computes k_ap, ``kg = kappa g_z``, ``c = sqrt(kg h)`` and ``P = kg h^2/2`` of row j+1 (the divergence
    needs rows j and j+2);
 3. computes the fluxes through the y faces between rows j and j+1 and through the x faces of row j: a vector
-   pass with the select-form HLLC over every face, then a scalar pass with :func:`solver.faces.face_flux` over
-   walls, edges and faces between cells at rest (the static Coulomb hold);
+   pass with the select-form HLLC over every face, which decides the static Coulomb hold only in chunks of faces
+   that touch a fluid cell at rest, then a scalar pass with :func:`solver.faces.face_flux` over walls, edges and
+   faces held with one side moving;
 4. updates row j, sources included (three loops over the row: the flux balance with gravity, transverse shear,
    the resistances), and reduces its statistics.
 
@@ -258,19 +259,88 @@ def _coefficients_row(R, K, St, t, ny, s, sS, sN, ks, jr, la, mt, k_act, k_pass,
     _store_k(R, K, r0, k0, la + mt + 1, kfix, St[_u(sb + S_GZ * W + la + mt + 1)], h_dry)
 
 
+# faces per chunk of the vector face pass: a chunk where no fluid cell rests takes the loop without the hold
+CHUNK = 32
+
+
+@njit(inline="always", **_JIT)
+def _still(R, r, un, ut, c):
+    """Whether column c of the ring slot at offset r is a fluid cell at rest (a dry one included): only a face
+    with such a cell on a side can be held (:func:`solver.faces.face_hold`)."""
+    return (R[_u(r + un + c)] == 0.0) & (R[_u(r + ut + c)] == 0.0) & (R[_u(r + R_WALL * W + c)] == 0.0)
+
+
 @njit(**_JIT)
 def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n, tanphi, h_dry, Y):
     """Vector pass over n faces: face k lies between column ``c0 + k`` of the ring slot at offset ``rl`` (its
     coefficients at ``kl``, static row ``sbL``) and column ``c0 + k + d`` of the slot at ``rr`` (``kr``,
     ``sbR``); ``un``/``ut`` are the offsets of the normal and tangential velocity rows, ``lenf``, ``distf`` and
     ``gf`` those of the right cell's face length and distance and of the gravity along the face normal.  Fluxes
-    go to column ``c0 + k`` of Y.  The static hold of :func:`solver.faces.face_flux` is decided here in select
-    form (:func:`solver.faces.select_hold`), and a face held between two resting cells gets its held flux
-    (:func:`solver.faces.held_flux`: no mass, the mean pressure, a contact where both are wet); walls and faces
-    held with one side moving, whose flux is that side's wall flux, are flagged in ``Y[FX]`` for
-    :func:`_fix_faces`."""
-    for m in range(n):
-        a = c0 + m
+    go to column ``c0 + k`` of Y; walls and faces held with one side moving, whose flux is that side's wall
+    flux, are flagged in ``Y[FX]`` for :func:`_fix_faces`.
+
+    The faces go in chunks of ``CHUNK``: a chunk with a fluid cell at rest on a side of one of its faces takes
+    :func:`_holding_faces`, which decides the static hold of each face; any other takes :func:`_moving_faces`,
+    which skips it, since a face between two moving cells is never held.  The results are the same bit for bit;
+    on a moving grid the pass costs a quarter less (``docs/kernels.md``)."""
+    for m0 in range(0, n, CHUNK):
+        m1 = min(n, m0 + CHUNK)
+        still = 0.0
+        for m in range(m0, m1):
+            a = c0 + m
+            still += 1.0 if _still(R, rl, un, ut, a) | _still(R, rr, un, ut, a + d) else 0.0
+        if still == 0.0:
+            _moving_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, m0, m1, h_dry, Y)
+        else:
+            _holding_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, m0, m1, tanphi, h_dry,
+                           Y)
+
+
+@njit(inline="always", **_JIT)
+def _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry):
+    """:func:`solver.riemann.hllc_select` between column a of the slot at ``rl`` and column b of the one at
+    ``rr``."""
+    return hllc_select(R[_u(rl + R_H * W + a)], R[_u(rl + un + a)], R[_u(rl + ut + a)], R[_u(rl + R_LAM * W + a)],
+                       K[_u(kl + K_KG * W + a)], K[_u(kl + K_C * W + a)], K[_u(kl + K_P * W + a)],
+                       R[_u(rl + R_IH * W + a)],
+                       R[_u(rr + R_H * W + b)], R[_u(rr + un + b)], R[_u(rr + ut + b)], R[_u(rr + R_LAM * W + b)],
+                       K[_u(kr + K_KG * W + b)], K[_u(kr + K_C * W + b)], K[_u(kr + K_P * W + b)],
+                       R[_u(rr + R_IH * W + b)], h_dry)
+
+
+@njit(inline="always", **_JIT)
+def _store_face(R, St, rl, rr, sbL, sbR, lenf, a, b, fh, fn, ft, fl, fc, sp, held_one, Y):
+    """The flux of face a into Y, with its rate ``|S| L/A`` where it is ordinary, else the flag for
+    :func:`_fix_faces` (a wall on a side, or held with one side moving)."""
+    Y[_u(FH * W + a)] = fh
+    Y[_u(FN * W + a)] = fn
+    Y[_u(FT * W + a)] = ft
+    Y[_u(FL * W + a)] = fl
+    Y[_u(FC * W + a)] = fc
+    ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) & (not held_one)
+    wgt = St[_u(sbR + lenf + b)] * max(St[_u(sbL + S_INVA * W + a)], St[_u(sbR + S_INVA * W + b)])
+    Y[_u(FS * W + a)] = sp * wgt if ordinary else 0.0
+    Y[_u(FX * W + a)] = 0.0 if ordinary else 1.0
+
+
+@njit(**_JIT)
+def _moving_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, m0, m1, h_dry, Y):
+    """Faces m0 .. m1-1 of :func:`_faces` where no side is a fluid cell at rest: the HLLC flux of each."""
+    for k in range(m1 - m0):
+        a = c0 + m0 + k
+        b = a + d
+        fh, fn, ft, fl, sp = _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry)
+        _store_face(R, St, rl, rr, sbL, sbR, lenf, a, b, fh, fn, ft, fl, 0.0, sp, False, Y)
+
+
+@njit(**_JIT)
+def _holding_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, m0, m1, tanphi, h_dry, Y):
+    """Faces m0 .. m1-1 of :func:`_faces` with the static hold of :func:`solver.faces.face_flux` decided in
+    select form (:func:`solver.faces.select_hold`): a face held between two resting cells gets its held flux
+    (:func:`solver.faces.held_flux`: no mass, the mean pressure, a contact where both are wet); one held with
+    one side moving is flagged for :func:`_fix_faces`."""
+    for k in range(m1 - m0):
+        a = c0 + m0 + k
         b = a + d
         hL = R[_u(rl + R_H * W + a)]
         hR = R[_u(rr + R_H * W + b)]
@@ -282,9 +352,7 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n
         lamR = R[_u(rr + R_LAM * W + b)]
         kgL = K[_u(kl + K_KG * W + a)]
         kgR = K[_u(kr + K_KG * W + b)]
-        fh, fn, ft, fl, sp = hllc_select(hL, uL, vL, lamL, kgL, K[_u(kl + K_C * W + a)], K[_u(kl + K_P * W + a)],
-                                         R[_u(rl + R_IH * W + a)], hR, uR, vR, lamR, kgR, K[_u(kr + K_C * W + b)],
-                                         K[_u(kr + K_P * W + b)], R[_u(rr + R_IH * W + b)], h_dry)
+        fh, fn, ft, fl, sp = _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry)
         restL = (uL == 0.0) & (vL == 0.0)
         restR = (uR == 0.0) & (vR == 0.0)
         drive, resist = face_balance(hL, kgL, St[_u(sbL + gf + a)], (1.0 - lamL) * tanphi * St[_u(sbL + S_GZ * W + a)],
@@ -294,16 +362,10 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n
         both = hold == HELD_BOTH
         one = (hold != NOT_HELD) & (hold != HELD_BOTH)
         # held between two resting cells: solver.faces.held_flux, whose other kinds are left to _fix_faces
-        Y[_u(FH * W + a)] = 0.0 if both else fh
-        Y[_u(FN * W + a)] = mean_pressure(hL, kgL, hR, kgR) if both else fn
-        Y[_u(FT * W + a)] = 0.0 if both else ft
-        Y[_u(FL * W + a)] = 0.0 if both else fl
-        Y[_u(FC * W + a)] = 1.0 if both & is_contact(HELD_BOTH, hL, hR, h_dry) else 0.0
-        sp = held_speed(hL, kgL, hR, kgR) if both else sp
-        ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) & (not one)
-        wgt = St[_u(sbR + lenf + b)] * max(St[_u(sbL + S_INVA * W + a)], St[_u(sbR + S_INVA * W + b)])
-        Y[_u(FS * W + a)] = sp * wgt if ordinary else 0.0
-        Y[_u(FX * W + a)] = 0.0 if ordinary else 1.0
+        _store_face(R, St, rl, rr, sbL, sbR, lenf, a, b, 0.0 if both else fh,
+                    mean_pressure(hL, kgL, hR, kgR) if both else fn, 0.0 if both else ft, 0.0 if both else fl,
+                    1.0 if both & is_contact(HELD_BOTH, hL, hR, h_dry) else 0.0,
+                    held_speed(hL, kgL, hR, kgR) if both else sp, one, Y)
 
 
 @njit(**_JIT)

@@ -242,12 +242,13 @@ def test_check_never_raises(monkeypatch):
 # Vectorisation of the first-order loop
 # --------------------------------------------------------------------------------------------------------------
 
-# The row sweep's loops over a row: its coefficients, the vector face pass, the three loops of the update and the
-# statistics, which are all of a first-order step's time but the gather.
+# The row sweep's loops over a row: its coefficients, the vector face pass (its two loops, with and without the
+# static hold, are inlined into `_faces`), the three loops of the update and the statistics, which are all of a
+# first-order step's time but the gather.
 VECTOR_KERNELS = ("_coefficients_row", "_faces", "_balance_row", "_shear_row", "_resist_row", "_row_stats")
 # Packed double-precision arithmetic on 256- or 512-bit registers (AT&T or Intel syntax).
 _PACKED = re.compile(r"^\s*v(?:add|sub|mul|div|sqrt|max|min|fn?madd\d*|fn?msub\d*)pd\s[^\n#]*%?[yz]mm\d", re.M)
-MIN_PACKED = 4   # the vectorised kernels have 12 (_row_stats) to 108 (_faces) here (numba 0.68); scalar code none
+MIN_PACKED = 4   # the vectorised kernels have 12 (_row_stats) to 189 (_faces) here (numba 0.68); scalar code none
 
 
 def packed_double_ops(asm: str) -> int:
