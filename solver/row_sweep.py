@@ -282,7 +282,7 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n
     The faces go in chunks of ``CHUNK``: a chunk with a fluid cell at rest on a side of one of its faces takes
     :func:`_holding_faces`, which decides the static hold of each face; any other takes :func:`_moving_faces`,
     which skips it, since a face between two moving cells is never held.  The results are the same bit for bit;
-    on a moving grid the pass costs a quarter less (``docs/kernels.md``)."""
+    on a moving grid the pass costs a fifth to a quarter less (``docs/kernels.md``)."""
     for m0 in range(0, n, CHUNK):
         m1 = min(n, m0 + CHUNK)
         still = 0.0

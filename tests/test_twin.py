@@ -18,7 +18,7 @@ from hypothesis import strategies as st
 from solver import Material, Scene, Terrain
 from solver import reference as ref
 from solver.plan import initial_state, make_setup
-from solver.row_sweep import TW
+from solver.row_sweep import CHUNK, TW
 from solver.state import H, HL, HU, HV, ST_CHANGED, ST_HMIN, ST_IHI, ST_ILO, ST_KE, ST_MOVING
 from solver.steppers import FirstOrder, SecondOrder
 
@@ -137,6 +137,26 @@ def test_first_order_across_strips_and_threads(threads):
     """A grid three strips wide and 13 rows deep, split into row blocks when two threads run."""
     sc, mat = _random_case(7, 13, 2 * TW + 37, "switching")
     _check_first_order(sc, mat, tracer=True, threads=threads)
+
+
+def test_first_order_on_a_moving_grid_with_a_few_resting_cells():
+    """The row sweep decides the static hold only in chunks of faces that touch a fluid cell at rest
+    (``solver.row_sweep._faces``); the random cases above are half at rest and a third dry, so only their
+    narrowest grids have chunks that skip it.  Here most rows move throughout, so most chunks of a wide grid
+    skip the hold, and four resting cells (two of them side by side) send theirs through it: both kinds of
+    chunk must give the twin's step (with ``_moving_faces`` storing no tangential flux, this test fails)."""
+    ny, nx = 7, 3 * CHUNK + 11
+    rng = np.random.default_rng(11)
+    z = rng.normal(size=(ny, nx)) * 0.01 + np.linspace(0.0, -0.5, nx)[None, :]
+    h = rng.uniform(0.02, 0.1, size=(ny, nx))
+    u, v = rng.uniform(0.2, 1.0, size=(ny, nx)), rng.normal(size=(ny, nx)) * 0.3
+    for j, i in ((1, 5), (3, CHUNK + 3), (3, CHUNK + 4), (5, 2 * CHUNK + 20)):
+        u[j, i] = v[j, i] = 0.0
+    sc = Scene(Terrain.from_dem(z, dx=0.1), h, velocity=(u, v))
+    mat = Material(phi_bed=20.0, phi_int=35.0, earth_pressure="switching")
+    moving_rows = [j for j in range(ny) if np.all((u[j] != 0.0) | (v[j] != 0.0))]
+    assert len(moving_rows) >= 3                        # rows whose every chunk skips the hold
+    _check_first_order(sc, mat)
 
 
 def test_first_order_k_strain():
