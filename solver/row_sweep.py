@@ -309,18 +309,28 @@ def _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry):
 
 
 @njit(inline="always", **_JIT)
-def _store_face(R, St, rl, rr, sbL, sbR, lenf, a, b, fh, fn, ft, fl, fc, sp, held_one, Y):
-    """The flux of face a into Y, with its rate ``|S| L/A`` where it is ordinary, else the flag for
-    :func:`_fix_faces` (a wall on a side, or held with one side moving)."""
+def _face_rate(R, St, rl, rr, sbL, sbR, lenf, a, b, sp, held_one):
+    """``(|S| L/A, 0)`` of face a where it is ordinary, else ``(0, 1)``: the flag for :func:`_fix_faces` (a wall
+    on a side, or held with one side moving)."""
+    ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) & (not held_one)
+    wgt = St[_u(sbR + lenf + b)] * max(St[_u(sbL + S_INVA * W + a)], St[_u(sbR + S_INVA * W + b)])
+    return (sp * wgt if ordinary else 0.0), (0.0 if ordinary else 1.0)
+
+
+@njit(inline="always", **_JIT)
+def _put_face(Y, a, fh, fn, ft, fl, fc, fs, fx):
+    """The flux, rate and flag of face a into Y.
+
+    Kept apart from :func:`_face_rate`, which reads: a helper inlined by numba that both reads the rows and
+    stores into Y leaves the loop that calls it scalar in that loop's own compile, which is the code the process
+    that compiles it runs (``docs/kernels.md``)."""
     Y[_u(FH * W + a)] = fh
     Y[_u(FN * W + a)] = fn
     Y[_u(FT * W + a)] = ft
     Y[_u(FL * W + a)] = fl
     Y[_u(FC * W + a)] = fc
-    ordinary = (R[_u(rl + R_WALL * W + a)] + R[_u(rr + R_WALL * W + b)] == 0.0) & (not held_one)
-    wgt = St[_u(sbR + lenf + b)] * max(St[_u(sbL + S_INVA * W + a)], St[_u(sbR + S_INVA * W + b)])
-    Y[_u(FS * W + a)] = sp * wgt if ordinary else 0.0
-    Y[_u(FX * W + a)] = 0.0 if ordinary else 1.0
+    Y[_u(FS * W + a)] = fs
+    Y[_u(FX * W + a)] = fx
 
 
 @njit(**_JIT)
@@ -330,7 +340,8 @@ def _moving_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, m0, m
         a = c0 + m0 + k
         b = a + d
         fh, fn, ft, fl, sp = _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry)
-        _store_face(R, St, rl, rr, sbL, sbR, lenf, a, b, fh, fn, ft, fl, 0.0, sp, False, Y)
+        fs, fx = _face_rate(R, St, rl, rr, sbL, sbR, lenf, a, b, sp, False)
+        _put_face(Y, a, fh, fn, ft, fl, 0.0, fs, fx)
 
 
 @njit(**_JIT)
@@ -361,11 +372,17 @@ def _holding_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, 
         hold = select_hold(restL, restR, hL, uL, hR, uR, fh, drive, resist, h_dry)
         both = hold == HELD_BOTH
         one = (hold != NOT_HELD) & (hold != HELD_BOTH)
-        # held between two resting cells: solver.faces.held_flux, whose other kinds are left to _fix_faces
-        _store_face(R, St, rl, rr, sbL, sbR, lenf, a, b, 0.0 if both else fh,
-                    mean_pressure(hL, kgL, hR, kgR) if both else fn, 0.0 if both else ft, 0.0 if both else fl,
-                    1.0 if both & is_contact(HELD_BOTH, hL, hR, h_dry) else 0.0,
-                    held_speed(hL, kgL, hR, kgR) if both else sp, one, Y)
+        # held between two resting cells: solver.faces.held_flux, whose other kinds are left to _fix_faces.
+        # The selected values are named before the helpers take them: a select written into a helper's
+        # arguments leaves this loop scalar in its own compile (docs/kernels.md).
+        fh = 0.0 if both else fh
+        fn = mean_pressure(hL, kgL, hR, kgR) if both else fn
+        ft = 0.0 if both else ft
+        fl = 0.0 if both else fl
+        fc = 1.0 if both & is_contact(HELD_BOTH, hL, hR, h_dry) else 0.0
+        sp = held_speed(hL, kgL, hR, kgR) if both else sp
+        fs, fx = _face_rate(R, St, rl, rr, sbL, sbR, lenf, a, b, sp, one)
+        _put_face(Y, a, fh, fn, ft, fl, fc, fs, fx)
 
 
 @njit(**_JIT)

@@ -242,13 +242,25 @@ def test_check_never_raises(monkeypatch):
 # Vectorisation of the first-order loop
 # --------------------------------------------------------------------------------------------------------------
 
-# The row sweep's loops over a row: its coefficients, the vector face pass (its two loops, with and without the
-# static hold, are inlined into `_faces`), the three loops of the update and the statistics, which are all of a
-# first-order step's time but the gather.
-VECTOR_KERNELS = ("_coefficients_row", "_faces", "_balance_row", "_shear_row", "_resist_row", "_row_stats")
+# The row sweep's loops over a row: the gather, its coefficients, the vector face pass's two loops (with and
+# without the static hold), the three loops of the update and the statistics: all of a first-order step's time
+# but the scalar pass over walls and held faces.
+VECTOR_KERNELS = ("_gather_row", "_coefficients_row", "_moving_faces", "_holding_faces", "_balance_row",
+                  "_shear_row", "_resist_row", "_row_stats")
 # Packed double-precision arithmetic on 256- or 512-bit registers (AT&T or Intel syntax).
 _PACKED = re.compile(r"^\s*v(?:add|sub|mul|div|sqrt|max|min|fn?madd\d*|fn?msub\d*)pd\s[^\n#]*%?[yz]mm\d", re.M)
-MIN_PACKED = 4   # the vectorised kernels have 12 (_row_stats) to 189 (_faces) here (numba 0.68); scalar code none
+MIN_PACKED = 4   # the vectorised kernels have 12 (_row_stats) to 108 (_holding_faces) here (numba 0.68); scalar none
+
+
+def function_bodies(asm: str) -> dict[str, str]:
+    """The assembly of each function in a module's ``asm``, by symbol.
+
+    A numba function's module also holds copies of the functions it calls, optimised again there; which copy
+    runs depends on the process (the first definition of a symbol loaded wins, so a process that compiles the
+    kernels runs each function's own compile, one that loads a caller from the cache runs the caller's copies).
+    Counting the whole module would credit a loop with its callers' vector code."""
+    parts = re.split(r"\n\t\.type\t([^,\n]+),@function\n", asm)
+    return {parts[k]: parts[k + 1].split("\t.size\t")[0] for k in range(1, len(parts), 2)}
 
 
 def packed_double_ops(asm: str) -> int:
@@ -285,12 +297,17 @@ ASM_SCRIPT = textwrap.dedent('''
     h0[2:6, 5:12] = 0.02
     r = simulate(Scene(t, depth=h0), Material(phi_bed=25, phi_int=35), t_end=0.05, order=1)
     assert r.steps > 0
-    out = {}
+
+    def compiled(d, sigs):
+        """(module assembly, symbol of the function) of each signature"""
+        return [(d.inspect_asm(s), d.overloads[s].fndesc.mangled_name) for s in sigs]
+
+    step = row_sweep.step_rows
+    out = {"step_rows": [a for a, _ in compiled(step, step.signatures)]}
     for name in sys.argv[1:]:
         d = getattr(row_sweep, name)
         sigs = list(d.signatures)
-        rec = out[name] = {"production": [d.inspect_asm(s) for s in sigs],
-                           "cache_hits": sum(d.stats.cache_hits.values())}
+        rec = out[name] = {"production": compiled(d, sigs), "cache_hits": sum(d.stats.cache_hits.values())}
         # The same function and signatures compiled again, with numba's loop vectoriser on and then off:
         # the detector must tell the two apart, or the test above proves nothing.
         opts = {k: v for k, v in d.targetoptions.items() if k != "nopython"}
@@ -299,9 +316,14 @@ ASM_SCRIPT = textwrap.dedent('''
             copy = numba.njit(**opts)(d.py_func)
             for s in sigs:
                 copy.compile(s)
-            rec[key] = [copy.inspect_asm(s) for s in sigs]
+            rec[key] = compiled(copy, sigs)
     print(json.dumps(out))
 ''')
+
+
+def own_code(compiled) -> list[str]:
+    """The function's own assembly, per signature, from the script's (module assembly, symbol) pairs."""
+    return [function_bodies(asm).get(symbol, "") for asm, symbol in compiled]
 
 
 @pytest.fixture(scope="module")
@@ -318,17 +340,29 @@ def kernel_asm(tmp_path_factory):
 
 @pytest.mark.parametrize("name", VECTOR_KERNELS)
 def test_first_order_loop_is_vectorised(kernel_asm, name):
-    """The kernels a first-order ``simulate`` compiled contain packed double arithmetic on ymm / zmm.
+    """Each loop of a first-order step is packed double arithmetic on ymm / zmm in the code both kinds of
+    process run: its own compile (a process that compiles the kernels) and its copy in ``step_rows``'s module
+    (a process that loads the step from the cache).
 
     Fails when numba or LLVM stops vectorising them (checked by hand: with ``NUMBA_LOOP_VECTORIZE=0`` in the
-    environment both kernels compile to scalar code with no packed ymm / zmm arithmetic and this test fails;
-    ``test_detector_sees_scalar_code`` repeats that inside the test)."""
+    environment the kernels compile to scalar code and this test fails; ``test_detector_sees_scalar_code``
+    repeats that inside the test).  It also failed for the face pass's two loops while a helper that numba
+    inlined read the rows, took a select in its arguments and stored the flux: only their copies in their
+    callers' modules, optimised a second time, were vectorised, so the process that compiled them ran them
+    at half speed."""
     rec = kernel_asm[name]
     assert rec["production"], f"row_sweep.{name} was never compiled by a first-order simulate"
     assert rec["cache_hits"] == 0
-    counts = [packed_double_ops(a) for a in rec["production"]]
+    counts = [packed_double_ops(a) for a in own_code(rec["production"])]
     assert all(n >= MIN_PACKED for n in counts), (
-        f"row_sweep.{name} did not vectorise: {counts} packed ymm/zmm double instructions per signature")
+        f"row_sweep.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions "
+        "per signature")
+    in_step = function_bodies("".join(kernel_asm["step_rows"]))
+    symbols = [symbol for _, symbol in rec["production"]]
+    assert all(s in in_step for s in symbols), f"row_sweep.{name} is not a function of step_rows' module"
+    copies = [packed_double_ops(in_step[s]) for s in symbols]
+    assert all(n >= MIN_PACKED for n in copies), (
+        f"row_sweep.{name}'s copy in step_rows' module is not vectorised: {copies} packed instructions")
 
 
 @pytest.mark.parametrize("name", VECTOR_KERNELS)
@@ -336,5 +370,6 @@ def test_detector_sees_scalar_code(kernel_asm, name):
     """The same kernel compiled with the loop vectoriser off is scalar to the detector; compiled again with it
     on, it is vectorised: so the test above fails when vectorisation is lost."""
     rec = kernel_asm[name]
-    assert all(vectorised(a) for a in rec["copy_on"])
-    assert not any(vectorised(a) for a in rec["copy_off"]), [packed_double_ops(a) for a in rec["copy_off"]]
+    assert all(vectorised(a) for a in own_code(rec["copy_on"]))
+    off = own_code(rec["copy_off"])
+    assert all(off) and not any(vectorised(a) for a in off), [packed_double_ops(a) for a in off]
