@@ -22,7 +22,8 @@ fourth table gives where a first-order step's time goes: the step cut after each
 (:func:`stage_costs`).  A line then gives what a 16x larger dry margin costs (the active box skips dry cells).  The
 rates are whole runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone
 for the CFL bound and the copy of each new state.  Ratios are computed within this run only; the host drifts
-15-20 % between runs.
+15-20 % between runs.  The study says whether it compiled the first-order step or loaded it from numba's cache,
+since the two run different copies of the machine code (:func:`kernel_origin`).
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ import numpy as np
 from solver import Dilatancy, Material, PorePressure, Scene, Terrain, reference, simulate
 from solver.plan import initial_state, make_setup
 from solver.processes import pore_pressure_process
-from solver.row_sweep import UPTO_ALL
+from solver.row_sweep import UPTO_ALL, step_rows
 from solver.steppers import make_stepper
 
 from .experiments import DEBRIS, DILATANCY
@@ -282,6 +283,23 @@ def numpy_rate(n, steps, repeat) -> float:
     return float(np.median(rates))
 
 
+def kernel_origin() -> str:
+    """Whether this process compiled the first-order step or loaded it from numba's cache.  The two run
+    different machine code: a process runs the first definition of each function it loads, which is the
+    function's own compile where it compiled the kernels and the copies in ``step_rows``'s module where it
+    loaded that from the cache (``docs/kernels.md``, "Which copy of a kernel runs")."""
+    stats = getattr(step_rows, "stats", None)
+    if stats is None:
+        return "numba's JIT is disabled (NUMBA_DISABLE_JIT): the kernels run as Python"
+    hits = sum(stats.cache_hits.values())
+    misses = sum(stats.cache_misses.values())
+    if hits and not misses:
+        return "the first-order step was loaded from numba's cache"
+    if misses and not hits:
+        return "the first-order step was compiled in this process"
+    return f"the first-order step was loaded {hits} and compiled {misses} times"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", type=int, nargs="+", default=[64, 128, 256, 512, 1024])
@@ -302,6 +320,7 @@ def main(argv=None):
     numba_rate(32, 1, 1, 3, 1)      # warm-up: compile (or load the cache) outside the timings
     numba_rate(32, 2, 1, 3, 1)
     numba_rate(32, 2, 1, 3, 1, split=True)
+    print(f"kernels: {kernel_origin()}")
     print("million cell updates per second (median of %d runs of %d steps; an unsplit second-order step counts two "
           "updates a cell, its two stages, a split one one); rest%%: share of the volume at rest at the end, one "
           "thread" % (a.repeat, a.steps))

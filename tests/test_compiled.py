@@ -303,7 +303,8 @@ ASM_SCRIPT = textwrap.dedent('''
         return [(d.inspect_asm(s), d.overloads[s].fndesc.mangled_name) for s in sigs]
 
     step = row_sweep.step_rows
-    out = {"step_rows": [a for a, _ in compiled(step, step.signatures)]}
+    from studies.throughput import kernel_origin
+    out = {"step_rows": [a for a, _ in compiled(step, step.signatures)], "origin": kernel_origin()}
     for name in sys.argv[1:]:
         d = getattr(row_sweep, name)
         sigs = list(d.signatures)
@@ -335,7 +336,28 @@ def kernel_asm(tmp_path_factory):
     if numba.config.DISABLE_JIT or (numba.config.CPU_NAME or "host") != "host":
         pytest.skip("numba does not compile for this host's CPU (NUMBA_DISABLE_JIT or NUMBA_CPU_NAME is set)")
     cache = tmp_path_factory.mktemp("numba-cache")   # a fresh cache: the kernels compile here, not load
-    return _run(ASM_SCRIPT, *VECTOR_KERNELS, pythonpath=REPO, cache_dir=cache)
+    return dict(_run(ASM_SCRIPT, *VECTOR_KERNELS, pythonpath=REPO, cache_dir=cache), cache=str(cache))
+
+
+ORIGIN_SCRIPT = textwrap.dedent('''
+    import json
+    import numpy as np
+    from solver import Material, Scene, Terrain, simulate
+    from studies.throughput import kernel_origin
+
+    t = Terrain.plane(slope_deg=35.0, nx=40, ny=8, dx=0.01)
+    h0 = np.zeros(t.shape)
+    h0[2:6, 5:12] = 0.02
+    simulate(Scene(t, depth=h0), Material(phi_bed=25, phi_int=35), t_end=0.05, order=1)
+    print(json.dumps({"origin": kernel_origin()}))
+''')
+
+
+def test_the_throughput_study_says_where_its_kernels_came_from(kernel_asm):
+    """The process that compiled the step into a fresh cache says so; the next one on that cache loaded it."""
+    assert kernel_asm["origin"] == "the first-order step was compiled in this process"
+    later = _run(ORIGIN_SCRIPT, pythonpath=REPO, cache_dir=Path(kernel_asm["cache"]))
+    assert later["origin"] == "the first-order step was loaded from numba's cache"
 
 
 @pytest.mark.parametrize("name", VECTOR_KERNELS)
