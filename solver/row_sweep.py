@@ -285,11 +285,12 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n
     on a moving grid the pass costs a fifth to a quarter less (``docs/kernels.md``)."""
     for m0 in range(0, n, CHUNK):
         m1 = min(n, m0 + CHUNK)
-        still = 0.0
+        # an or-reduction over booleans vectorises; the float sum it replaced could not be reordered
+        still = False
         for m in range(m0, m1):
             a = c0 + m
-            still += 1.0 if _still(R, rl, un, ut, a) | _still(R, rr, un, ut, a + d) else 0.0
-        if still == 0.0:
+            still |= _still(R, rl, un, ut, a) | _still(R, rr, un, ut, a + d)
+        if not still:
             _moving_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, m0, m1, h_dry, Y)
         else:
             _holding_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, m0, m1, tanphi, h_dry,
