@@ -250,7 +250,7 @@ def _shear(lo, c, hi, band):
     """|hi - lo|, or 0 where the cell is slower than both neighbours in the direction they move, by more than the
     dead band: both bed-normal faces drag it along and transverse shear, a resistance, has no place
     (physics.md sec. 4, :func:`solver.sources.transverse_shear`)."""
-    dragged = (((lo - c > band) & (hi - c > band) & (c >= 0.0)) | ((c - lo > band) & (c - hi > band) & (c <= 0.0)))
+    dragged = (((lo - c > band) & (hi - c > band) & (c >= -band)) | ((c - lo > band) & (c - hi > band) & (c <= band)))
     return np.where(dragged, 0.0, np.abs(hi - lo))
 
 

@@ -117,10 +117,12 @@ def transverse_shear(m, dt, sin_phi_int, k, h, stress_gradient, c_lo, c, c_hi, b
     paper's form has no sign, and a resistance has no place, so the term is left out.  The central difference
     alone saw the full resistance there, and on a rough 35 deg plane held alternate rows at rest (the grid's
     odd-even mode, ``docs/benchmarks.md``).  A streak faster than both (both faces drag it back) keeps the
-    resistance, as before.  The dead band keeps round-off from deciding what is a minimum.
+    resistance, as before.  The dead band keeps round-off from deciding what is a minimum, and which way a
+    resting cell moves: its own velocity is compared with -band and +band, not 0, so that a rounding residue of
+    either sign (hu ~ 1e-19 in a cell leaving rest) is at rest.
     """
-    dragged = ((((c_lo - c) > band) & ((c_hi - c) > band) & (c >= 0.0))
-               | (((c - c_lo) > band) & ((c - c_hi) > band) & (c <= 0.0)))
+    dragged = ((((c_lo - c) > band) & ((c_hi - c) > band) & (c >= -band))
+               | (((c - c_lo) > band) & ((c - c_hi) > band) & (c <= band)))
     force = dt * sin_phi_int * k * h
     return resist(m, force * stress_gradient if (abs(c_hi - c_lo) > band) & (not dragged) else 0.0)
 

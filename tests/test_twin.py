@@ -12,7 +12,7 @@ import dataclasses
 import numba
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from solver import Material, Scene, Terrain
@@ -174,6 +174,9 @@ def test_first_order_k_strain():
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 2**31), st.integers(1, 8), st.integers(3, 11),
        st.sampled_from(["switching", "active", "passive", "isotropic"]), st.booleans(), st.booleans())
+# found by CI on 2026-12-24: a cell leaving rest with hu ~ 1e-19 in its first stage, whose sign decided whether
+# transverse shear resisted it (solver.sources.transverse_shear now reads a velocity inside the dead band as rest)
+@example(seed=1_109_922_504, ny=8, nx=4, mode="passive", tracer=False, strain=False)
 def test_second_order_step_equals_numpy_twin(seed, ny, nx, mode, tracer, strain):
     sc, mat = _random_case(seed, ny, nx, mode)
     kap_prev = None
