@@ -286,24 +286,28 @@ def _host_has_avx2() -> bool:
             return False
 
 
-ASM_SCRIPT = textwrap.dedent('''
+# A short first-order run that compiles (or loads) the row sweep; the scripts below start with it.
+FIRST_ORDER_RUN = textwrap.dedent('''
     import json, sys
     import numba
     import numpy as np
     from solver import Material, Scene, Terrain, row_sweep, simulate
+    from studies.throughput import kernel_origin
 
     t = Terrain.plane(slope_deg=35.0, nx=40, ny=8, dx=0.01)
     h0 = np.zeros(t.shape)
     h0[2:6, 5:12] = 0.02
     r = simulate(Scene(t, depth=h0), Material(phi_bed=25, phi_int=35), t_end=0.05, order=1)
     assert r.steps > 0
+''')
+
+ASM_SCRIPT = FIRST_ORDER_RUN + textwrap.dedent('''
 
     def compiled(d, sigs):
         """(module assembly, symbol of the function) of each signature"""
         return [(d.inspect_asm(s), d.overloads[s].fndesc.mangled_name) for s in sigs]
 
     step = row_sweep.step_rows
-    from studies.throughput import kernel_origin
     out = {"step_rows": [a for a, _ in compiled(step, step.signatures)], "origin": kernel_origin()}
     for name in sys.argv[1:]:
         d = getattr(row_sweep, name)
@@ -339,18 +343,7 @@ def kernel_asm(tmp_path_factory):
     return dict(_run(ASM_SCRIPT, *VECTOR_KERNELS, pythonpath=REPO, cache_dir=cache), cache=str(cache))
 
 
-ORIGIN_SCRIPT = textwrap.dedent('''
-    import json
-    import numpy as np
-    from solver import Material, Scene, Terrain, simulate
-    from studies.throughput import kernel_origin
-
-    t = Terrain.plane(slope_deg=35.0, nx=40, ny=8, dx=0.01)
-    h0 = np.zeros(t.shape)
-    h0[2:6, 5:12] = 0.02
-    simulate(Scene(t, depth=h0), Material(phi_bed=25, phi_int=35), t_end=0.05, order=1)
-    print(json.dumps({"origin": kernel_origin()}))
-''')
+ORIGIN_SCRIPT = FIRST_ORDER_RUN + 'print(json.dumps({"origin": kernel_origin()}))\n'
 
 
 def test_the_throughput_study_says_where_its_kernels_came_from(kernel_asm):
