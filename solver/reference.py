@@ -201,7 +201,8 @@ def face_fluxes(q, kg, lam, aux, geom, wall, tanphi, h_dry, open_lo, open_hi, ax
         held = np.where(held_both, HELD_BOTH, np.where(held_left, HELD_LEFT,
                                                        np.where(held_right, HELD_RIGHT, NOT_HELD)))
     PL, PR = 0.5 * L["kg"] * L["h"] ** 2, 0.5 * R["kg"] * R["h"] ** 2
-    s_held = np.maximum(np.sqrt(L["kg"] * L["h"]), np.sqrt(R["kg"] * R["h"]))
+    # the larger product first, as the kernel does (faces.held_speed)
+    s_held = np.sqrt(np.maximum(L["kg"] * L["h"], R["kg"] * R["h"]))
     # a moving side of a held face meets a wall: the flux of its mirror state
     with np.errstate(invalid="ignore", divide="ignore"):     # walls have kg = 0; their values are not used
         _, fwL, _, _, swL = hllc(L["h"], L["un"], L["ut"], L["lam"], L["kg"], L["h"], -L["un"], L["ut"], L["lam"],
