@@ -169,24 +169,12 @@ def face_is_held(drive, resist):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR, ihR, h_dry):
-    """:func:`hllc` written with selects only (no early return), so that a loop over faces can vectorise.
-
-    Besides the arguments of :func:`hllc` it takes what each cell can compute once for all of its faces: the
-    gravity-wave speed ``c = sqrt(kg h)``, the pressure ``P = kg h^2 / 2`` (both 0 for a dry cell) and ``ih = 1/h``
-    (any finite number for a dry cell).  Only the star state of the side that is used is formed, so a face costs
-    three divisions and two square roots.  Same results as :func:`hllc` up to rounding (``q_K`` is evaluated as
-    ``sqrt((h_* + h_K) h_* / 2) / h_K``); the dry-dry face gives zeros.  Denominators that vanish in branches
-    that are not selected are replaced by 1 so that no NaN is ever formed.
-    """
-    wetL = hL > h_dry
-    wetR = hR > h_dry
-    hL = hL if wetL else 0.0
-    unL = unL if wetL else 0.0
-    utL = utL if wetL else 0.0
-    hR = hR if wetR else 0.0
-    unR = unR if wetR else 0.0
-    utR = utR if wetR else 0.0
+def hllc_wet(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR, ihR):
+    """:func:`hllc` between two wet sides, written with selects only (no early return) so that a loop over faces
+    can vectorise: the part of :func:`hllc_select` that a face between two moving cells needs, a quarter cheaper
+    (7.8 against 10.4 ns a face over contiguous rows on the 2-core development machine), since it forms no
+    dry-side speeds and fluxes.  Arguments as :func:`hllc_select`, less ``h_dry``.  Where a side is dry the
+    result is meaningless and must not be used."""
     c_star = max(0.0, 0.5 * (cL + cR) + 0.25 * (unL - unR))
     h_star = c_star * c_star / (0.5 * (kgL + kgR))
     qL = math.sqrt(0.5 * (h_star + hL) * h_star) * ihL if h_star > hL else 1.0
@@ -197,10 +185,6 @@ def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, c
     mR = hR * (SR - unR)
     den = mL - mR
     SM = (PR - PL + mL * unL - mR * unR) / (den if den != 0.0 else 1.0)
-    dryR = wetL and not wetR
-    dryL = wetR and not wetL
-    SL = unL - cL if dryR else (unR - 2.0 * cR if dryL else SL)
-    SR = unL + 2.0 * cL if dryR else (unR + cR if dryL else SR)
     fhL = hL * unL
     fhR = hR * unR
     left = SL >= 0.0
@@ -215,15 +199,53 @@ def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, c
     fhx = fhL if starL else fhR
     fh_s = fhx + Sx * (hs - hx)
     fn_s = fhx * ux + (PL if starL else PR) + Sx * (hs * SM - hx * ux)
-    # next to a dry side, the HLL flux of the fan (see hllc); its material is the wet side's
-    dry = dryL or dryR
-    fh_d = (SR * hL if dryR else SL * hR) * (1.0 / 3.0)
-    fn_d = fh_d * (unL + 0.5 * cL if dryR else unR - 0.5 * cR)
-    fh = fhL if left else (fhR if right else (fh_d if dry else fh_s))
-    fn = fhL * unL + PL if left else (fhR * unR + PR if right else (fn_d if dry else fn_s))
-    upL = left or (not right and (dryR if dry else starL))
-    ft = fh * (utL if upL else utR)
-    fl = fh * (lamL if upL else lamR)
+    fh = fhL if left else (fhR if right else fh_s)
+    fn = fhL * unL + PL if left else (fhR * unR + PR if right else fn_s)
+    upL = left or (not right and starL)
+    return fh, fn, fh * (utL if upL else utR), fh * (lamL if upL else lamR), max(abs(SL), abs(SR))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR, ihR, h_dry):
+    """:func:`hllc` written with selects only (no early return), so that a loop over faces can vectorise.
+
+    Besides the arguments of :func:`hllc` it takes what each cell can compute once for all of its faces: the
+    gravity-wave speed ``c = sqrt(kg h)``, the pressure ``P = kg h^2 / 2`` (both 0 for a dry cell) and ``ih = 1/h``
+    (any finite number for a dry cell).  Only the star state of the side that is used is formed, so a face costs
+    three divisions and two square roots.  Same results as :func:`hllc` up to rounding (``q_K`` is evaluated as
+    ``sqrt((h_* + h_K) h_* / 2) / h_K``); the dry-dry face gives zeros.  Denominators that vanish in branches
+    that are not selected are replaced by 1 so that no NaN is ever formed.  Between two wet sides it is
+    :func:`hllc_wet`, bit for bit.
+    """
+    wetL = hL > h_dry
+    wetR = hR > h_dry
+    hL = hL if wetL else 0.0
+    unL = unL if wetL else 0.0
+    utL = utL if wetL else 0.0
+    hR = hR if wetR else 0.0
+    unR = unR if wetR else 0.0
+    utR = utR if wetR else 0.0
+    fh_w, fn_w, ft_w, fl_w, s_w = hllc_wet(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR,
+                                           ihR)
+    # next to a dry side the front moves with the wet side's Riemann invariant, and the fan between it and the
+    # wet side's other wave gets the HLL flux of those two speeds (see hllc); its material is the wet side's
+    dryR = wetL and not wetR
+    SL = unL - cL if dryR else unR - 2.0 * cR
+    SR = unL + 2.0 * cL if dryR else unR + cR
+    left = SL >= 0.0
+    right = SR <= 0.0
+    fh_f = (SR * hL if dryR else SL * hR) * (1.0 / 3.0)
+    fn_f = fh_f * (unL + 0.5 * cL if dryR else unR - 0.5 * cR)
+    fhL = hL * unL
+    fhR = hR * unR
+    fh_d = fhL if left else (fhR if right else fh_f)
+    fn_d = fhL * unL + PL if left else (fhR * unR + PR if right else fn_f)
+    upL = left or (not right and dryR)
+    ft_d = fh_d * (utL if upL else utR)
+    fl_d = fh_d * (lamL if upL else lamR)
+    s_d = max(abs(SL), abs(SR))
+    both = wetL and wetR
     wet = wetL or wetR
-    return (fh if wet else 0.0, fn if wet else 0.0, ft if wet else 0.0, fl if wet else 0.0,
-            max(abs(SL), abs(SR)) if wet else 0.0)
+    return (fh_w if both else (fh_d if wet else 0.0), fn_w if both else (fn_d if wet else 0.0),
+            ft_w if both else (ft_d if wet else 0.0), fl_w if both else (fl_d if wet else 0.0),
+            s_w if both else (s_d if wet else 0.0))

@@ -41,7 +41,7 @@ import numpy as np
 from numba import njit, prange
 
 from .faces import face_flux, held_speed, is_contact, mean_pressure, select_hold
-from .riemann import face_balance, hllc_select
+from .riemann import face_balance, hllc_select, hllc_wet
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
@@ -298,15 +298,19 @@ def _faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, c0, d, n
 
 
 @njit(inline="always", **_JIT)
-def _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry):
+def _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry, both_wet):
     """:func:`solver.riemann.hllc_select` between column a of the slot at ``rl`` and column b of the one at
-    ``rr``."""
-    return hllc_select(R[_u(rl + R_H * W + a)], R[_u(rl + un + a)], R[_u(rl + ut + a)], R[_u(rl + R_LAM * W + a)],
-                       K[_u(kl + K_KG * W + a)], K[_u(kl + K_C * W + a)], K[_u(kl + K_P * W + a)],
-                       R[_u(rl + R_IH * W + a)],
-                       R[_u(rr + R_H * W + b)], R[_u(rr + un + b)], R[_u(rr + ut + b)], R[_u(rr + R_LAM * W + b)],
-                       K[_u(kr + K_KG * W + b)], K[_u(kr + K_C * W + b)], K[_u(kr + K_P * W + b)],
-                       R[_u(rr + R_IH * W + b)], h_dry)
+    ``rr``, or :func:`solver.riemann.hllc_wet` where the caller knows that both are wet (``both_wet``, a
+    constant of the loop)."""
+    hL, unL, utL, lamL = R[_u(rl + R_H * W + a)], R[_u(rl + un + a)], R[_u(rl + ut + a)], R[_u(rl + R_LAM * W + a)]
+    kgL, cL, PL = K[_u(kl + K_KG * W + a)], K[_u(kl + K_C * W + a)], K[_u(kl + K_P * W + a)]
+    ihL = R[_u(rl + R_IH * W + a)]
+    hR, unR, utR, lamR = R[_u(rr + R_H * W + b)], R[_u(rr + un + b)], R[_u(rr + ut + b)], R[_u(rr + R_LAM * W + b)]
+    kgR, cR, PR = K[_u(kr + K_KG * W + b)], K[_u(kr + K_C * W + b)], K[_u(kr + K_P * W + b)]
+    ihR = R[_u(rr + R_IH * W + b)]
+    if both_wet:
+        return hllc_wet(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR, ihR)
+    return hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR, ihR, h_dry)
 
 
 @njit(inline="always", **_JIT)
@@ -336,11 +340,14 @@ def _put_face(Y, a, fh, fn, ft, fl, fc, fs, fx):
 
 @njit(**_JIT)
 def _moving_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, c0, d, m0, m1, h_dry, Y):
-    """Faces m0 .. m1-1 of :func:`_faces` where no side is a fluid cell at rest: the HLLC flux of each."""
+    """Faces m0 .. m1-1 of :func:`_faces` where no side is a fluid cell at rest: the HLLC flux of each.
+
+    A side is then a moving cell, so wet (a dry cell's velocity is 0), or a wall, whose face :func:`_fix_faces`
+    computes again; so the flux is :func:`solver.riemann.hllc_wet`, which forms no dry-side states."""
     for k in range(m1 - m0):
         a = c0 + m0 + k
         b = a + d
-        fh, fn, ft, fl, sp = _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry)
+        fh, fn, ft, fl, sp = _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry, True)
         fs, fx = _face_rate(R, St, rl, rr, sbL, sbR, lenf, a, b, sp, False)
         _put_face(Y, a, fh, fn, ft, fl, 0.0, fs, fx)
 
@@ -364,7 +371,7 @@ def _holding_faces(R, K, St, rl, rr, kl, kr, sbL, sbR, un, ut, lenf, distf, gf, 
         lamR = R[_u(rr + R_LAM * W + b)]
         kgL = K[_u(kl + K_KG * W + a)]
         kgR = K[_u(kr + K_KG * W + b)]
-        fh, fn, ft, fl, sp = _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry)
+        fh, fn, ft, fl, sp = _hllc_at(R, K, rl, rr, kl, kr, un, ut, a, b, h_dry, False)
         restL = (uL == 0.0) & (vL == 0.0)
         restR = (uR == 0.0) & (vR == 0.0)
         drive, resist = face_balance(hL, kgL, St[_u(sbL + gf + a)], (1.0 - lamL) * tanphi * St[_u(sbL + S_GZ * W + a)],

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from studies.exact_solutions import G, shock_speeds
 from solver import Material
 from solver import reference as ref
-from solver.riemann import hllc, hllc_select
+from solver.riemann import hllc, hllc_select, hllc_wet
 
 
 @pytest.mark.parametrize("phi_int, phi_bed, k_act, k_pass", [(40, 29, 0.7635, 4.0528), (42, 28, 0.6659, 4.5770)])
@@ -105,6 +105,25 @@ def test_select_form_equals_hllc_on_thin_films():
             return math.sqrt(k * w), 0.5 * k * w * w, 1.0 / (h if h > 1e-9 else 1.0)
         b = hllc_select(hL, uL, vL, lL, kL, *prim(hL, kL), hR, uR, vR, lR, kR, *prim(hR, kR), 1e-9)
         np.testing.assert_allclose(b, a, rtol=1e-10, atol=1e-14 * max(1.0, abs(a[1])))
+
+
+def test_wet_form_is_the_select_form_between_wet_sides_bit_for_bit():
+    """The row sweep's moving faces take hllc_wet, the others hllc_select; a moving grid's results must not
+    depend on which chunk a face fell in, so the two agree to the last bit wherever both sides are wet, thin
+    films, shocks, rarefactions and sonic points included."""
+    rng = np.random.default_rng(3)
+    for _ in range(3000):
+        hL, hR = 10.0 ** rng.uniform(-8, 0.5, 2)
+        uL, uR, vL, vR = rng.normal(0, 3, 4) * (rng.uniform(size=4) > 0.1)
+        lL, lR = rng.uniform(0, 1, 2)
+        kL, kR = rng.uniform(0.5, 40, 2)
+        sides = (hL, uL, vL, lL, kL, math.sqrt(kL * hL), 0.5 * kL * hL * hL, 1.0 / hL,
+                 hR, uR, vR, lR, kR, math.sqrt(kR * hR), 0.5 * kR * hR * hR, 1.0 / hR)
+        a = hllc_wet(*sides)
+        b = hllc_select(*sides, 1e-9)
+        assert np.array_equal(np.array(a).view(np.int64), np.array(b).view(np.int64)), (sides, a, b)
+        np.testing.assert_allclose(a, hllc(hL, uL, vL, lL, kL, hR, uR, vR, lR, kR, 1e-9), rtol=1e-10,
+                                   atol=1e-14 * max(1.0, abs(a[1])))
 
 
 @settings(max_examples=300, deadline=None)
