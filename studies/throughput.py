@@ -18,12 +18,13 @@ with λ constant, with the paper's closure (snout flags and relaxation, no ramp)
 kernels timed alone, in ns per cell update.  A third table sets the first-order rate beside an in-run yardstick, a
 bare first-order shallow-water HLL kernel written plainly in numba (:func:`bare_hll_step`), and beside the memory
 roof: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move (:func:`bytes_per_update`).  A
-fourth table gives where a first-order step's time goes: the step cut after each of its stages
-(:func:`stage_costs`).  A line then gives what a 16x larger dry margin costs (the active box skips dry cells).  The
-rates are whole runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone
-for the CFL bound and the copy of each new state.  Ratios are computed within this run only; the host drifts
-15-20 % between runs.  The study says whether it compiled the first-order step or loaded it from numba's cache,
-since the two run different copies of the machine code (:func:`kernel_origin`).
+line gives the floor of a first-order face pass: the Riemann solver alone over a contiguous row
+(:func:`riemann_ns`).  A fourth table gives where a first-order step's time goes: the step cut after each of its
+stages (:func:`stage_costs`).  A line then gives what a 16x larger dry margin costs (the active box skips dry cells).
+The rates are whole runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps
+redone for the CFL bound and the copy of each new state.  Ratios are computed within this run only; the host drifts
+15-20 % between runs.  The study says whether it compiled the first-order step or loaded it from numba's cache, since
+the two run different copies of the machine code (:func:`kernel_origin`).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ import numpy as np
 from solver import Dilatancy, Material, PorePressure, Scene, Terrain, reference, simulate
 from solver.plan import initial_state, make_setup
 from solver.processes import pore_pressure_process
+from solver.riemann import hllc_select, hllc_wet
 from solver.row_sweep import UPTO_ALL, step_rows
 from solver.steppers import make_stepper
 
@@ -223,6 +225,50 @@ def bare_rate(n, steps, repeat) -> float:
     return float(np.median(rates))
 
 
+@numba.njit(cache=True, error_model="numpy")
+def _riemann_row(side, out, reps, wet_only):
+    """``reps`` passes of HLLC over the faces of one row of cells held as contiguous columns of ``side`` (h, v_n,
+    v_t, lambda, kg, c, P, 1/h), the results into ``out``: the Riemann solver with no ring, no hold and no
+    update around it."""
+    n = side.shape[1] - 1
+    for _ in range(reps):
+        if wet_only:
+            for i in range(n):
+                r = hllc_wet(side[0, i], side[1, i], side[2, i], side[3, i], side[4, i], side[5, i], side[6, i],
+                             side[7, i], side[0, i + 1], side[1, i + 1], side[2, i + 1], side[3, i + 1],
+                             side[4, i + 1], side[5, i + 1], side[6, i + 1], side[7, i + 1])
+                for f in range(5):
+                    out[f, i] = r[f]
+        else:
+            for i in range(n):
+                r = hllc_select(side[0, i], side[1, i], side[2, i], side[3, i], side[4, i], side[5, i], side[6, i],
+                                side[7, i], side[0, i + 1], side[1, i + 1], side[2, i + 1], side[3, i + 1],
+                                side[4, i + 1], side[5, i + 1], side[6, i + 1], side[7, i + 1], 1e-6)
+                for f in range(5):
+                    out[f, i] = r[f]
+
+
+def riemann_ns(n, repeat, wet_only) -> float:
+    """ns per face of :func:`solver.riemann.hllc_select` (or :func:`solver.riemann.hllc_wet`) over the n faces
+    of a wet, moving row like the wet grid's (depth 5 cm with the study's relief, velocities of 0.1 m/s from
+    cell to cell, a switching k), min of ``repeat`` rounds: the floor of a first-order face pass on this
+    machine."""
+    rng = np.random.default_rng(0)
+    h = 0.05 * (1.0 + RELIEF * rng.uniform(-1, 1, n + 1))
+    kg = 9.81 * math.cos(math.radians(35)) * rng.choice([0.76, 1.0, 4.05], n + 1)
+    side = np.stack([h, 0.1 * rng.standard_normal(n + 1), 0.1 * rng.standard_normal(n + 1), np.zeros(n + 1), kg,
+                     np.sqrt(kg * h), 0.5 * kg * h * h, 1.0 / h])
+    out = np.empty((5, n))
+    reps = max(1, 4_000_000 // n)
+    _riemann_row(side, out, 1, wet_only)
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        _riemann_row(side, out, reps, wet_only)
+        times.append(time.perf_counter() - t0)
+    return min(times) / (reps * n) * 1e9
+
+
 def bandwidth(mb: int = 256, repeat: int = 5) -> float:
     """The machine's memory bandwidth (bytes/s) by NumPy's copy of an array far larger than the caches (each byte
     read once and written once, counted twice)."""
@@ -352,6 +398,11 @@ def main(argv=None):
         print(f"{n:>5}² {rb / 1e6:9.1f} {r11 / 1e6:8.1f} {r11 / rb:8.2f} {b1:9d} {bw / b1 / 1e6:8.0f} {b2:9d} "
               f"{bw / b2 / 1e6:8.0f}")
     n_stage = 256 if 256 in a.sizes else min(a.sizes)
+    ns_sel, ns_wet = (riemann_ns(n_stage, max(3, a.repeat), w) for w in (False, True))
+    print(f"\nthe Riemann solver alone, over the {n_stage} faces of a wet moving row held contiguously (no ring, no "
+          f"hold, no update), one thread: hllc_select {ns_sel:.1f} ns a face, hllc_wet {ns_wet:.1f}; a first-order "
+          f"step has two faces a cell, so these alone bound it at {1e3 / (2 * ns_sel):.0f} / "
+          f"{1e3 / (2 * ns_wet):.0f} M cell updates/s")
     cum = stage_costs(n_stage, 20, a.repeat)
     print(f"\nwhere a first-order step's time goes, {n_stage}², one thread: ns per cell of the step cut after each "
           f"stage (solver.row_sweep.step_rows, upto), and the stage's own share")
