@@ -169,22 +169,30 @@ def face_is_held(drive, resist):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def hllc_wet(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR, ihR):
-    """:func:`hllc` between two wet sides, written with selects only (no early return) so that a loop over faces
-    can vectorise: the part of :func:`hllc_select` that a face between two moving cells needs, a quarter cheaper
-    (7.8 against 10.4 ns a face over contiguous rows on the 2-core development machine), since it forms no
-    dry-side speeds and fluxes.  Arguments as :func:`hllc_select`, less ``h_dry``.  Where a side is dry the
-    result is meaningless and must not be used."""
+def _wave_speeds(hL, unL, kgL, cL, ihL, hR, unR, kgR, cR, ihR):
+    """``(S_L, S_R)`` of two wet sides (see the module docstring): the two-rarefaction star depth, the shock
+    factors ``q_K``, and the bounds by the Riemann invariants of the two states."""
     c_star = max(0.0, 0.5 * (cL + cR) + 0.25 * (unL - unR))
     h_star = c_star * c_star / (0.5 * (kgL + kgR))
     qL = math.sqrt(0.5 * (h_star + hL) * h_star) * ihL if h_star > hL else 1.0
     qR = math.sqrt(0.5 * (h_star + hR) * h_star) * ihR if h_star > hR else 1.0
-    SL = max(unL - cL * qL, min(unR - 2.0 * cR, unL - cL))
-    SR = min(unR + cR * qR, max(unL + 2.0 * cL, unR + cR))
+    return (max(unL - cL * qL, min(unR - 2.0 * cR, unL - cL)), min(unR + cR * qR, max(unL + 2.0 * cL, unR + cR)))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _contact_speed(hL, unL, PL, hR, unR, PR, SL, SR):
+    """``S_M`` in the pressure form (see the module docstring); 0 where its denominator vanishes."""
     mL = hL * (SL - unL)
     mR = hR * (SR - unR)
     den = mL - mR
-    SM = (PR - PL + mL * unL - mR * unR) / (den if den != 0.0 else 1.0)
+    return (PR - PL + mL * unL - mR * unR) / (den if den != 0.0 else 1.0)
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _upwind_flux(hL, unL, utL, lamL, PL, hR, unR, utR, lamR, PR, SL, SR, SM, dry, dryR, fh_d, fn_d):
+    """The flux of the region the face sees: the left or right state, the HLLC star state on the side of the
+    contact, or, next to a dry side (``dry``; ``dryR``: the right one), the fan's flux ``(fh_d, fn_d)``;
+    tangential velocity and lambda upwinded with it.  Returns ``(F_h, F_n, F_t, F_lambda, |S|max)``."""
     fhL = hL * unL
     fhR = hR * unR
     left = SL >= 0.0
@@ -199,10 +207,21 @@ def hllc_wet(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, 
     fhx = fhL if starL else fhR
     fh_s = fhx + Sx * (hs - hx)
     fn_s = fhx * ux + (PL if starL else PR) + Sx * (hs * SM - hx * ux)
-    fh = fhL if left else (fhR if right else fh_s)
-    fn = fhL * unL + PL if left else (fhR * unR + PR if right else fn_s)
-    upL = left or (not right and starL)
+    fh = fhL if left else (fhR if right else (fh_d if dry else fh_s))
+    fn = fhL * unL + PL if left else (fhR * unR + PR if right else (fn_d if dry else fn_s))
+    upL = left or (not right and (dryR if dry else starL))
     return fh, fn, fh * (utL if upL else utR), fh * (lamL if upL else lamR), max(abs(SL), abs(SR))
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def hllc_wet(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR, ihR):
+    """:func:`hllc` between two wet sides, written with selects only (no early return) so that a loop over faces
+    can vectorise: :func:`hllc_select` less its dry sides, a quarter cheaper (7.8 against 10.4 ns a face over
+    contiguous rows on the 2-core development machine).  Arguments as :func:`hllc_select`, less ``h_dry``.  Where
+    a side is dry the result is meaningless and must not be used."""
+    SL, SR = _wave_speeds(hL, unL, kgL, cL, ihL, hR, unR, kgR, cR, ihR)
+    SM = _contact_speed(hL, unL, PL, hR, unR, PR, SL, SR)
+    return _upwind_flux(hL, unL, utL, lamL, PL, hR, unR, utR, lamR, PR, SL, SR, SM, False, False, 0.0, 0.0)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -225,27 +244,18 @@ def hllc_select(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, c
     hR = hR if wetR else 0.0
     unR = unR if wetR else 0.0
     utR = utR if wetR else 0.0
-    fh_w, fn_w, ft_w, fl_w, s_w = hllc_wet(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR,
-                                           ihR)
+    SL, SR = _wave_speeds(hL, unL, kgL, cL, ihL, hR, unR, kgR, cR, ihR)
+    SM = _contact_speed(hL, unL, PL, hR, unR, PR, SL, SR)
     # next to a dry side the front moves with the wet side's Riemann invariant, and the fan between it and the
     # wet side's other wave gets the HLL flux of those two speeds (see hllc); its material is the wet side's
     dryR = wetL and not wetR
-    SL = unL - cL if dryR else unR - 2.0 * cR
-    SR = unL + 2.0 * cL if dryR else unR + cR
-    left = SL >= 0.0
-    right = SR <= 0.0
-    fh_f = (SR * hL if dryR else SL * hR) * (1.0 / 3.0)
-    fn_f = fh_f * (unL + 0.5 * cL if dryR else unR - 0.5 * cR)
-    fhL = hL * unL
-    fhR = hR * unR
-    fh_d = fhL if left else (fhR if right else fh_f)
-    fn_d = fhL * unL + PL if left else (fhR * unR + PR if right else fn_f)
-    upL = left or (not right and dryR)
-    ft_d = fh_d * (utL if upL else utR)
-    fl_d = fh_d * (lamL if upL else lamR)
-    s_d = max(abs(SL), abs(SR))
-    both = wetL and wetR
+    dryL = wetR and not wetL
+    SL = unL - cL if dryR else (unR - 2.0 * cR if dryL else SL)
+    SR = unL + 2.0 * cL if dryR else (unR + cR if dryL else SR)
+    fh_d = (SR * hL if dryR else SL * hR) * (1.0 / 3.0)
+    fn_d = fh_d * (unL + 0.5 * cL if dryR else unR - 0.5 * cR)
+    dry = dryL or dryR
+    fh, fn, ft, fl, smax = _upwind_flux(hL, unL, utL, lamL, PL, hR, unR, utR, lamR, PR, SL, SR, SM, dry, dryR, fh_d,
+                                        fn_d)
     wet = wetL or wetR
-    return (fh_w if both else (fh_d if wet else 0.0), fn_w if both else (fn_d if wet else 0.0),
-            ft_w if both else (ft_d if wet else 0.0), fl_w if both else (fl_d if wet else 0.0),
-            s_w if both else (s_d if wet else 0.0))
+    return (fh if wet else 0.0, fn if wet else 0.0, ft if wet else 0.0, fl if wet else 0.0, smax if wet else 0.0)
