@@ -216,9 +216,9 @@ def _upwind_flux(hL, unL, utL, lamL, PL, hR, unR, utR, lamR, PR, SL, SR, SM, dry
 @njit(cache=True, error_model="numpy", inline="always")
 def hllc_wet(hL, unL, utL, lamL, kgL, cL, PL, ihL, hR, unR, utR, lamR, kgR, cR, PR, ihR):
     """:func:`hllc` between two wet sides, written with selects only (no early return) so that a loop over faces
-    can vectorise: :func:`hllc_select` less its dry sides, a quarter cheaper (7.8 against 10.4 ns a face over
-    contiguous rows on the 2-core development machine).  Arguments as :func:`hllc_select`, less ``h_dry``.  Where
-    a side is dry the result is meaningless and must not be used."""
+    can vectorise: :func:`hllc_select` less its dry sides, a quarter to a half cheaper over a contiguous row on
+    the 2-core development machine (``python -m studies.throughput``, ``docs/kernels.md``).  Arguments as
+    :func:`hllc_select`, less ``h_dry``.  Where a side is dry the result is meaningless and must not be used."""
     SL, SR = _wave_speeds(hL, unL, kgL, cL, ihL, hR, unR, kgR, cR, ihR)
     SM = _contact_speed(hL, unL, PL, hR, unR, PR, SL, SR)
     return _upwind_flux(hL, unL, utL, lamL, PL, hR, unR, utR, lamR, PR, SL, SR, SM, False, False, 0.0, 0.0)

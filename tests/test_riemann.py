@@ -109,8 +109,8 @@ def test_select_form_equals_hllc_on_thin_films():
 
 def test_wet_form_is_the_select_form_between_wet_sides_bit_for_bit():
     """The row sweep's moving faces take hllc_wet, the others hllc_select; a moving grid's results must not
-    depend on which chunk a face fell in, so the two agree to the last bit wherever both sides are wet, thin
-    films, shocks, rarefactions and sonic points included."""
+    depend on which chunk a face fell in, so the two agree to the last bit wherever both sides are wet: random
+    pairs from films of 1e-8 m to depths of 3 m, at rest or moving either way at up to about 10 m/s."""
     rng = np.random.default_rng(3)
     for _ in range(3000):
         hL, hR = 10.0 ** rng.uniform(-8, 0.5, 2)
