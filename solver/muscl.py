@@ -484,64 +484,26 @@ def y_holds(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, j0, j1, i0, i1, held,
                                f - 1, i, f < ny and wall[f, i] == 0, f, i, Df[i])
 
 
-@njit(inline="always", **_JIT)
-def _balance(Fj, Gs, Gn, Lw, Le, Ls, Ln, i, ps, flux_x, flux_y, tracer):
-    """``sum L F`` of cell i over its x faces (``flux_x``: the row of faces ``Fj``, lengths ``Lw``/``Le``) and its
-    y faces (``flux_y``: the rows ``Gs``/``Gn``, lengths ``Ls``/``Ln``), for the depth, the x and y momenta (the
-    normal components less the cell pressure ``ps`` times the length difference) and the tracer."""
-    dh = 0.0
-    dmx = 0.0
-    dmy = 0.0
-    dl = 0.0
-    if flux_x:
-        dh = flux_difference(Le, Fj[FH, i + _u(1)], Lw, Fj[FH, i])
-        dmx = normal_momentum_difference(Le, Fj[FN, i + _u(1)], Lw, Fj[FN, i], ps)
-        dmy = flux_difference(Le, Fj[FT, i + _u(1)], Lw, Fj[FT, i])
-        if tracer:
-            dl = flux_difference(Le, Fj[FL, i + _u(1)], Lw, Fj[FL, i])
-    if flux_y:
-        dh += flux_difference(Ln, Gn[FH, i], Ls, Gs[FH, i])
-        dmy += normal_momentum_difference(Ln, Gn[FN, i], Ls, Gs[FN, i], ps)
-        dmx += flux_difference(Ln, Gn[FT, i], Ls, Gs[FT, i])
-        if tracer:
-            dl += flux_difference(Ln, Gn[FL, i], Ls, Gs[FL, i])
-    return dh, dmx, dmy, dl
-
-
-
-@njit(inline="always", **_JIT)
-def _across(Plo, ilo, ok_lo, Phi, ihi, ok_hi, Pc, i, comp):
-    """What transverse shear reads across cell ``i`` of the packed row ``Pc``, between its neighbours below (cell
-    ``ilo`` of ``Plo``) and above (``ihi`` of ``Phi``), the cell standing in for one that is a wall or off the
-    grid (``ok_lo``/``ok_hi`` false: one-sided): ``(|p_hi - p_lo|, c_lo, c, c_hi)``, the central difference of
-    the effective stress ``PSTRESS`` and the velocity component ``comp`` of the three."""
-    p_lo = Plo[PSTRESS, ilo] if ok_lo else Pc[PSTRESS, i]
-    p_hi = Phi[PSTRESS, ihi] if ok_hi else Pc[PSTRESS, i]
-    c = Pc[comp, i]
-    c_lo = Plo[comp, ilo] if ok_lo else c
-    c_hi = Phi[comp, ihi] if ok_hi else c
-    return abs(p_hi - p_lo), c_lo, c, c_hi
-
-
 @njit(fastmath={"nnan", "nsz", "reassoc"}, **_JIT)
-def _row_stats(hn, mxn, myn, h_start, Pj, i0, m, h_film, clipped, out):
+def _row_stats(hn, mxn, myn, h_start, Pj, i0, m, h_film, clip, out):
     """The statistics of one updated row of cells ``i0 .. i0+m-1`` (the ``ST_*`` columns of :mod:`solver.state`,
     into ``out``; walls left out): least depth, any momentum, any depth changed against ``h_start`` and the
     kinetic energy per unit density (of cells thicker than ``h_film``), the moving volume, first and last column
-    with mass, and the ``clipped`` volume the update counted.  One loop of sums and minima, which fastmath lets
-    vectorise (the order of the sums is not the cells'), and two scans from the ends for the columns with mass."""
+    with mass, and the volume ``clip`` that the update clipped in each cell.  A loop of sums and one of the
+    minimum, which fastmath lets vectorise (the order of the sums is not the cells'), and two scans from the ends
+    for the columns with mass."""
     hmin = np.inf
     moving = 0.0
     changed = 0.0
     ke = 0.0
     moving_vol = 0.0
+    clipped = 0.0
     for n in range(m):
         i = _u(i0 + n)
         fluid = Pj[PWALL, i] == 0.0
         h = hn[i]
         mx = mxn[i]
         my = myn[i]
-        hmin = min(hmin, h if fluid else np.inf)
         mov = fluid & ((mx != 0.0) | (my != 0.0))
         thick = h > h_film
         area = Pj[PAREA, i]
@@ -550,6 +512,11 @@ def _row_stats(hn, mxn, myn, h_start, Pj, i0, m, h_film, clipped, out):
         changed += 1.0 if fluid & (h != h0) & (thick | (h0 > h_film)) else 0.0
         ke += 0.5 * (mx * mx + my * my) / (h if mov else 1.0) * area if mov & thick else 0.0
         moving_vol += h * area if mov else 0.0
+        clipped += clip[i]
+    # the minimum in a loop of its own: beside the sums it kept LLVM from vectorising the loop
+    for n in range(m):
+        i = _u(i0 + n)
+        hmin = min(hmin, hn[i] if Pj[PWALL, i] == 0.0 else np.inf)
     lo = 0
     while lo < m and not (hn[_u(i0 + lo)] > 0.0 and Pj[PWALL, _u(i0 + lo)] == 0.0):
         lo += 1
@@ -564,6 +531,177 @@ def _row_stats(hn, mxn, myn, h_start, Pj, i0, m, h_film, clipped, out):
     out[ST_ILO] = i0 + lo if lo < m else len(hn)
     out[ST_IHI] = i0 + hi if lo < m else -1
     out[ST_CLIPPED] = clipped
+
+
+# the rows of an update's scratch: the cell's depth, momenta and tracer after the flux balance, its clipped volume,
+# and the dry-front speed of its state at the start of the step
+_OH, _OU, _OV, _OL, _OC, _OS = 0, 1, 2, 3, 4, 5
+
+
+@njit(**_JIT)
+def _balance_row(O, Pj, Fj, Gs, Gn, Lx, Lys, Lyn, q0H, q0U, q0V, q0L, qsH, qsU, qsV, qsL, kgj, a, dt, h_tol,
+                 sources, flux_x, fy_on, tracer, i0, m):
+    """The flux balance ``sum L F`` of each cell of a row over its x faces (``flux_x``: the row of faces ``Fj``,
+    lengths ``Lx``) and its y faces (``fy_on``: the rows ``Gs``/``Gn``, lengths ``Lys``/``Lyn``), the normal
+    momenta less the cell pressure times the length difference; Heun's blend with ``q0`` if ``a``; the clipping
+    of round-off negative depths and, if ``sources``, the impulse of gravity along the bed, into the scratch rows
+    ``O``.  The loads are written out here: a helper inlined with the rows as arguments left reference counting
+    in the loop, which then did not vectorise."""
+    b = 1.0 - a
+    for ii in range(m):
+        i = _u(i0 + ii)
+        e = i + _u(1)
+        fluid = Pj[PWALL, i] == 0.0
+        hs = qsH[i]
+        ps = 0.5 * kgj[i] * hs * hs
+        dh = 0.0
+        dmx = 0.0
+        dmy = 0.0
+        dl = 0.0
+        if flux_x:
+            Lw = Lx[i]
+            Le = Lx[e]
+            dh = flux_difference(Le, Fj[FH, e], Lw, Fj[FH, i])
+            dmx = normal_momentum_difference(Le, Fj[FN, e], Lw, Fj[FN, i], ps)
+            dmy = flux_difference(Le, Fj[FT, e], Lw, Fj[FT, i])
+            if tracer:
+                dl = flux_difference(Le, Fj[FL, e], Lw, Fj[FL, i])
+        if fy_on:
+            Ls = Lys[i]
+            Ln = Lyn[i]
+            dh += flux_difference(Ln, Gn[FH, i], Ls, Gs[FH, i])
+            dmy += normal_momentum_difference(Ln, Gn[FN, i], Ls, Gs[FN, i], ps)
+            dmx += flux_difference(Ln, Gn[FT, i], Ls, Gs[FT, i])
+            if tracer:
+                dl += flux_difference(Ln, Gn[FL, i], Ls, Gs[FL, i])
+        c = dt * Pj[PINVA, i]
+        h = hs - c * dh
+        mx = qsU[i] - c * dmx
+        my = qsV[i] - c * dmy
+        hl = qsL[i] - c * dl if tracer else 0.0
+        if a != 0.0:        # Heun's closing stage (a split sweep and Heun's first stage skip the loads)
+            h = a * q0H[i] + b * h
+            mx = a * q0U[i] + b * mx
+            my = a * q0V[i] + b * my
+            if tracer:
+                hl = a * q0L[i] + b * hl
+        clip = (h < 0.0) & (h > -h_tol) & fluid     # round-off of a cell that drained exactly
+        O[_OC, i] = -h * Pj[PAREA, i] if clip else 0.0
+        h = 0.0 if clip else h
+        O[_OH, i] = h
+        O[_OL, i] = 0.0 if clip else hl
+        if sources:     # computed for dry cells too, and discarded in the last loop
+            mx = gravity_along_bed(mx, Pj[PGX, i], h, dt)
+            my = gravity_along_bed(my, Pj[PGY, i], h, dt)
+        O[_OU, i] = mx
+        O[_OV, i] = my
+
+
+@njit(**_JIT)
+def _shear_row(O, PS, Pj, PN, kapj, okS, okN, dt, sin_phi_int, do_y, i0, m, dw, de):
+    """Transverse shear (:func:`solver.sources.transverse_shear`) on the momenta in ``O`` of cells ``i0 ..
+    i0+m-1``, from central differences of the stage state packed in ``P``: x momentum feels the shear of u
+    across y (the rows ``PS``, ``PN``; ``okS``/``okN`` false where that row is off the grid), y momentum that of
+    v across x (the cells ``i - dw`` and ``i + de``, ``dw``/``de`` 0 at the grid's edges).  A wall or a missing
+    neighbour is replaced by the cell itself (one-sided)."""
+    for ii in range(m):
+        i = _u(i0 + ii)
+        iw = i - _u(dw)
+        ie = i + _u(de)
+        h = O[_OH, i]
+        band = Pj[PBAND, i]
+        k = kapj[i]
+        pc = Pj[PSTRESS, i]
+        if do_y:
+            uc = Pj[PU, i]
+            inS = okS & (PS[PWALL, i] == 0.0)
+            inN = okN & (PN[PWALL, i] == 0.0)
+            ps = PS[PSTRESS, i] if inS else pc
+            pn = PN[PSTRESS, i] if inN else pc
+            us = PS[PU, i] if inS else uc
+            un = PN[PU, i] if inN else uc
+            O[_OU, i] = transverse_shear(O[_OU, i], dt, sin_phi_int, k, h, abs(pn - ps) * Pj[PIDY, i], us, uc, un,
+                                         band)
+        vc = Pj[PV, i]
+        inW = (dw != 0) & (Pj[PWALL, iw] == 0.0)
+        inE = (de != 0) & (Pj[PWALL, ie] == 0.0)
+        pw = Pj[PSTRESS, iw] if inW else pc
+        pe = Pj[PSTRESS, ie] if inE else pc
+        vw = Pj[PV, iw] if inW else vc
+        ve = Pj[PV, ie] if inE else vc
+        O[_OV, i] = transverse_shear(O[_OV, i], dt, sin_phi_int, k, h, abs(pe - pw) * Pj[PIDX, i], vw, vc, ve, band)
+
+
+@njit(**_JIT)
+def _resist_row(O, Pj, Fj, Gs, Gn, cxx, cyy, cxy, lamj, dt, tanphi, visc, turb, do_y, curvature, i0, m):
+    """The reaction of walls and held faces, then basal friction with the drags, on the momenta in ``O`` of cells
+    ``i0 .. i0+m-1`` (the sources' closing part).  ``cxx``, ``cyy``, ``cxy``: the row's curvatures (used only if
+    ``curvature``).  Every term is computed for every cell and the run's switches select: with the loads under
+    the switches, LLVM's cost model kept the loop scalar."""
+    for ii in range(m):
+        i = _u(i0 + ii)
+        h = O[_OH, i]
+        # a 1-D grid's y rows are its x rows: valid, and not used
+        cs = Gs[FC, i] if do_y else 0.0
+        cn = Gn[FC, i] if do_y else 0.0
+        # the reaction of walls and held faces first: friction resists only what they leave
+        sx, sy = no_penetration(O[_OU, i], O[_OV, i], Fj[FC, i], Fj[FC, i + _u(1)], cs, cn)
+        mm = math.sqrt(sx * sx + sy * sy)
+        bent = centripetal_load(Pj[PGZ, i], cxx[i], cyy[i], cxy[i], sx / h, sy / h)
+        load = bent if curvature else Pj[PGZ, i]
+        res = basal_coulomb(lamj[i], load, h, tanphi)
+        drag = pore_fluid_drag(visc, h) if visc > 0.0 else 0.0
+        quad = turbulent_drag(turb, h) if turb > 0.0 else 0.0
+        # with nothing resisting (res, drag, quad all 0) this is the identity, bit for bit
+        sx, sy = stopping_impulse(sx, sy, mm, dt, res, drag, quad)
+        O[_OU, i] = sx
+        O[_OV, i] = sy
+
+
+@njit(**_JIT)
+def _start_speed_row(O, Pj, h0H, h0U, h0V, h_dry, c_fac, i0, m):
+    """The dry-front speed (:func:`solver.sources.signal_speed`) of each cell's state at the start of the step,
+    into ``O[_OS]``, for the speed limit of Heun's closing stage."""
+    for ii in range(m):
+        i = _u(i0 + ii)
+        hh = h0H[i]
+        w0 = hh > h_dry
+        O[_OS, i] = signal_speed(h0U[i] / hh if w0 else 0.0, h0V[i] / hh if w0 else 0.0, Pj[PGZ, i],
+                                 hh if w0 else 0.0, c_fac)
+
+
+@njit(**_JIT)
+def _limit_row(O, PS, Pj, PN, S0, qnH, qnU, qnV, dt, h_dry, do_y, i0, m, dw, de):
+    """The speed limit (:func:`solver.sources.speed_limit`) on the state in ``O`` of cells ``i0 .. i0+m-1``:
+    the largest dry-front speed of the cell, its neighbours across x (``i - dw``, ``i + de``, ``dw``/``de`` 0 at
+    the grid's edges) and across y (the rows ``PS``, ``PN``) and ``S0`` (the start of the step's, or the cell's
+    own again), plus ``|g_bed| dt``.  The state then goes to the row of ``qn``: a wall keeps its state there and
+    a dry cell loses its momentum.  A cell no faster than its own dry-front speed is untouched, bit for bit."""
+    for ii in range(m):
+        i = _u(i0 + ii)
+        iw = i - _u(dw)
+        ie = i + _u(de)
+        h = O[_OH, i]
+        sig = max(Pj[PSIG, i], max(Pj[PSIG, ie], Pj[PSIG, iw]))
+        sig = max(sig, max(PN[PSIG, i], PS[PSIG, i])) if do_y else sig
+        sig = max(sig, S0[i])
+        mx, my = speed_limit(O[_OU, i], O[_OV, i], h, sig + dt * Pj[PGBED, i])
+        wet = h > h_dry
+        fluid = Pj[PWALL, i] == 0.0
+        qnH[i] = h if fluid else qnH[i]      # a wall keeps its state
+        qnU[i] = (mx if wet else 0.0) if fluid else qnU[i]
+        qnV[i] = (my if wet else 0.0) if fluid else qnV[i]
+
+
+@njit(inline="always", **_JIT)
+def _row_parts(i0, i1, nx):
+    """The cells ``i0 .. i1-1`` of a row in three parts, as ``(start, count, dw, de)``: the grid's first column
+    (no west neighbour), the interior, and the last column (no east one), so that the loops over the interior
+    read their neighbours at fixed offsets and vectorise.  A part that is empty has count 0."""
+    first = 1 if (i0 == 0) & (i1 > 0) else 0
+    last = 1 if (i1 == nx) & (nx - 1 >= max(i0, first)) else 0
+    lo = i0 + first
+    return ((i0, first, 0, 1 if nx > 1 else 0), (lo, max(i1 - last - lo, 0), 1, 1), (nx - 1, last, 1, 0))
 
 
 @njit(parallel=True, **_JIT)
@@ -585,19 +723,23 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
     :mod:`solver.sources`; transverse shear takes the gradients of the stage state ``qs`` (packed in ``P`` by
     :func:`cell_coefficients`).  Walls are read from ``P[PWALL]`` and keep their state.
 
-    One loop a row over the cells, then their statistics in a second (:func:`_row_stats`).  The first is in
-    select form except for two shortcuts that give exactly what the full form gives: the speed limit loads the
-    neighbours' dry-front speeds only for a cell faster than its own (the bound is at least that, and few cells
-    come near it), and the stopping impulse runs only where something resists (with no friction and no drag it
-    is the identity).  That loop does not vectorise (it reads too many arrays for the compiler's alias checks),
-    so a rarely taken branch costs less there than a division always made.
+    Each row runs in loops over its cells in the order of the fractional steps, as the first-order row sweep's
+    update does: the flux balance and gravity (:func:`_balance_row`), transverse shear (:func:`_shear_row`, only
+    where the scene has it), the contacts, friction and drag (:func:`_resist_row`, in the stages with sources),
+    then the speed limit (:func:`_limit_row`), each reading what the one before left in a scratch of six rows;
+    then the row's statistics (:func:`_row_stats`).
+    The loops over the interior of a row read their neighbours at fixed offsets, and the grid's first and last
+    columns run as parts of their own (:func:`_row_parts`).  Each loop vectorises (``tests/test_compiled.py``):
+    the friction and the speed limit are computed for every cell, and where nothing resists, or a cell is no
+    faster than its own dry-front speed, they return its momentum bit for bit, so the results are those of the
+    one branchy, scalar loop this replaces, at a third to a half of its time (``docs/kernels.md``).
 
     Writes per-row statistics into ``stats`` (the ``ST_*`` columns of :mod:`solver.state`).  Depths within
     ``h_tol`` below zero (round-off of a cell that drains exactly) are set to zero and their volume recorded.
     """
     ny, nx = q0.shape[1], q0.shape[2]
     fy_on = do_y and flux_y
-    b = 1.0 - a
+    m = i1 - i0
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         hasS = j >= 1
@@ -611,85 +753,26 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
         Lx = fx[LEN, j]
         Lys = fy[LEN, j] if do_y else fx[LEN, j]
         Lyn = fy[LEN, j + 1] if do_y else fx[LEN, j]
-        q0H, q0U, q0V, q0L = q0[H, j], q0[HU, j], q0[HV, j], q0[HL if tracer else H, j]
-        qsH, qsU, qsV, qsL = qs[H, j], qs[HU, j], qs[HV, j], qs[HL if tracer else H, j]
-        qnH, qnU, qnV, qnL = qn[H, j], qn[HU, j], qn[HV, j], qn[HL if tracer else H, j]
-        h0H, h0U, h0V = q_start[H, j], q_start[HU, j], q_start[HV, j]
-        kgj = kg[j]
-        lamj = lam[j]
-        kapj = kap[j]
-        clipped = 0.0
-        for ii in range(i1 - i0):
-            i = _u(i0 + ii)
-            hasW = ii + i0 >= 1
-            hasE = ii + i0 + 1 < nx
-            iw = i - _u(1) if hasW else i
-            ie = i + _u(1) if hasE else i
-            fluid = Pj[PWALL, i] == 0.0
-            hs = qsH[i]
-            dh, dmx, dmy, dl = _balance(Fj, Gs, Gn, Lx[i], Lx[i + _u(1)], Lys[i], Lyn[i], i, 0.5 * kgj[i] * hs * hs,
-                                        flux_x, fy_on, tracer)
-            c = dt * Pj[PINVA, i]
-            h = hs - c * dh
-            mx = qsU[i] - c * dmx
-            my = qsV[i] - c * dmy
-            hl = qsL[i] - c * dl if tracer else 0.0
-            if a != 0.0:        # Heun's closing stage (a split sweep and Heun's first stage skip the loads)
-                h = a * q0H[i] + b * h
-                mx = a * q0U[i] + b * mx
-                my = a * q0V[i] + b * my
-                if tracer:
-                    hl = a * q0L[i] + b * hl
-            if (h < 0.0) & (h > -h_tol) & fluid:     # round-off of a cell that drained exactly
-                clipped -= h * Pj[PAREA, i]
-                h = 0.0
-                hl = 0.0
-            wet = h > h_dry
-            if sources:     # computed for dry cells too, and discarded below
-                sx = gravity_along_bed(mx, Pj[PGX, i], h, dt)
-                sy = gravity_along_bed(my, Pj[PGY, i], h, dt)
-                if transverse:
-                    # x momentum feels the shear of u across y, y momentum that of v across x
-                    band = Pj[PBAND, i]
-                    if do_y:
-                        dp, u_lo, uc, u_hi = _across(PS, i, hasS & (PS[PWALL, i] == 0.0), PN, i,
-                                                     hasN & (PN[PWALL, i] == 0.0), Pj, i, PU)
-                        sx = transverse_shear(sx, dt, sin_phi_int, kapj[i], h, dp * Pj[PIDY, i], u_lo, uc, u_hi, band)
-                    dp, v_lo, vc, v_hi = _across(Pj, iw, hasW & (Pj[PWALL, iw] == 0.0), Pj, ie,
-                                                 hasE & (Pj[PWALL, ie] == 0.0), Pj, i, PV)
-                    sy = transverse_shear(sy, dt, sin_phi_int, kapj[i], h, dp * Pj[PIDX, i], v_lo, vc, v_hi, band)
-                # the reaction of walls and held faces first: friction resists only what they leave
-                sx, sy = no_penetration(sx, sy, Fj[FC, i], Fj[FC, i + _u(1)], Gs[FC, i] if do_y else 0.0,
-                                        Gn[FC, i] if do_y else 0.0)
-                m = math.sqrt(sx * sx + sy * sy)
-                load = Pj[PGZ, i]
-                if curvature:
-                    load = centripetal_load(load, aux[CXX, j, i], aux[CYY, j, i], aux[CXY, j, i], sx / h, sy / h)
-                res = basal_coulomb(lamj[i], load, h, tanphi)
-                drag = pore_fluid_drag(visc, h) if visc > 0.0 else 0.0
-                quad = turbulent_drag(turb, h) if turb > 0.0 else 0.0
-                if (res > 0.0) | (drag > 0.0) | (quad > 0.0):
-                    sx, sy = stopping_impulse(sx, sy, m, dt, res, drag, quad)
-                mx = sx
-                my = sy
-            # the speed limit: only a cell faster than its own dry-front speed can pass the bound
-            lift = dt * Pj[PGBED, i]
-            m = math.sqrt(mx * mx + my * my)
-            if m > (Pj[PSIG, i] + lift) * h:
-                sig = max(Pj[PSIG, i], max(Pj[PSIG, ie], Pj[PSIG, iw]))
-                if do_y:
-                    sig = max(sig, max(PN[PSIG, i], PS[PSIG, i]))
-                if a > 0.0:
-                    hh = h0H[i]
-                    w0 = hh > h_dry
-                    sig = max(sig, signal_speed(h0U[i] / hh if w0 else 0.0, h0V[i] / hh if w0 else 0.0, Pj[PGZ, i],
-                                                hh if w0 else 0.0, c_fac))
-                mx, my = speed_limit(mx, my, h, sig + lift)
-            mx = mx if wet else 0.0
-            my = my if wet else 0.0
-            qnH[i] = h if fluid else qnH[i]      # a wall keeps its state
-            qnU[i] = mx if fluid else qnU[i]
-            qnV[i] = my if fluid else qnV[i]
-            if tracer:
-                qnL[i] = hl if fluid else qnL[i]
-        _row_stats(qnH, qnU, qnV, h0H, Pj, i0, i1 - i0, h_film, clipped, stats[j])
+        lt = HL if tracer else H
+        qnH, qnU, qnV, qnL = qn[H, j], qn[HU, j], qn[HV, j], qn[lt, j]
+        h0H = q_start[H, j]
+        O = np.empty((6, nx))
+        _balance_row(O, Pj, Fj, Gs, Gn, Lx, Lys, Lyn, q0[H, j], q0[HU, j], q0[HV, j], q0[lt, j], qs[H, j],
+                     qs[HU, j], qs[HV, j], qs[lt, j], kg[j], a, dt, h_tol, sources, flux_x, fy_on, tracer, i0, m)
+        if sources and transverse:
+            for start, count, dw, de in _row_parts(i0, i1, nx):
+                _shear_row(O, PS, Pj, PN, kap[j], hasS, hasN, dt, sin_phi_int, do_y, start, count, dw, de)
+        if sources:
+            _resist_row(O, Pj, Fj, Gs, Gn, aux[CXX, j], aux[CYY, j], aux[CXY, j], lam[j], dt, tanphi, visc, turb,
+                        do_y, curvature, i0, m)
+        if a > 0.0:
+            _start_speed_row(O, Pj, h0H, q_start[HU, j], q_start[HV, j], h_dry, c_fac, i0, m)
+        # max(sig, the cell's own) is sig: a stage that does not close Heun's step passes the cell's own
+        S0 = O[_OS] if a > 0.0 else Pj[PSIG]
+        for start, count, dw, de in _row_parts(i0, i1, nx):
+            _limit_row(O, PS, Pj, PN, S0, qnH, qnU, qnV, dt, h_dry, do_y, start, count, dw, de)
+        if tracer:      # no source acts on the tracer
+            for ii in range(m):
+                i = _u(i0 + ii)
+                qnL[i] = O[_OL, i] if Pj[PWALL, i] == 0.0 else qnL[i]
+        _row_stats(qnH, qnU, qnV, h0H, Pj, i0, m, h_film, O[_OC], stats[j])

@@ -1,4 +1,5 @@
-"""The compiled solver: no stale kernel is ever loaded from numba's cache, and the first-order loop vectorises.
+"""The compiled solver: no stale kernel is ever loaded from numba's cache, and the first-order step's loops and
+the second-order update's vectorise.
 
 Both properties live below the Python the other tests see: a stale kernel or a loop that lost its vector
 instructions still gives plausible numbers.  Everything that compiles runs in a subprocess with a cache of its
@@ -388,3 +389,66 @@ def test_detector_sees_scalar_code(kernel_asm, name):
     assert all(vectorised(a) for a in own_code(rec["copy_on"]))
     off = own_code(rec["copy_off"])
     assert all(off) and not any(vectorised(a) for a in off), [packed_double_ops(a) for a in off]
+
+
+# The loops of the second-order update (`solver.muscl.update`, every stage of both second-order steps): the flux
+# balance, transverse shear, the contacts and friction, the start's dry-front speeds, the speed limit and the
+# statistics.
+UPDATE_LOOPS = ("_balance_row", "_shear_row", "_resist_row", "_start_speed_row", "_limit_row", "_row_stats")
+
+UPDATE_ASM_SCRIPT = textwrap.dedent('''
+    import json, sys
+    import numpy as np
+    from solver import Material, Scene, Terrain, muscl
+    from solver.plan import initial_state, make_setup
+    from solver.steppers import make_stepper
+
+    t = Terrain.plane(slope_deg=35.0, nx=12, ny=6, dx=0.01)
+    h0 = np.zeros(t.shape)
+    h0[2:4, 3:8] = 0.02
+    scene, mat = Scene(t, depth=h0), Material(phi_bed=25, phi_int=35)
+    setup = make_setup(scene, mat, 2, split=True)
+    state = initial_state(scene, mat, setup)
+    stepper = make_stepper(setup, state)
+    # updates called alone compile the update, not the rest of the step: an x sweep's with the sources, and
+    # the closing stage of Heun's step, which runs the loop of the start's dry-front speeds
+    stepper._update(state.q, state.q, stepper.qs, 0.0, 1e-4, (0, 6, 0, 12), True, True, False)
+    stepper._update(state.q, state.q, stepper.qs, 0.5, 1e-4, (0, 6, 0, 12), True)
+    u = muscl.update
+    out = {"update": [u.inspect_asm(s) for s in u.signatures]}
+    for name in sys.argv[1:]:
+        d = getattr(muscl, name)
+        out[name] = [(d.inspect_asm(s), d.overloads[s].fndesc.mangled_name) for s in d.signatures]
+    print(json.dumps(out))
+''')
+
+
+@pytest.fixture(scope="module")
+def update_asm(tmp_path_factory):
+    if not _host_has_avx2():
+        pytest.skip("vector instructions are checked on x86-64 hosts with AVX2 only")
+    import numba
+
+    if numba.config.DISABLE_JIT or (numba.config.CPU_NAME or "host") != "host":
+        pytest.skip("numba does not compile for this host's CPU (NUMBA_DISABLE_JIT or NUMBA_CPU_NAME is set)")
+    return _run(UPDATE_ASM_SCRIPT, *UPDATE_LOOPS, pythonpath=REPO, cache_dir=tmp_path_factory.mktemp("numba-cache"))
+
+
+@pytest.mark.parametrize("name", UPDATE_LOOPS)
+def test_second_order_update_loop_is_vectorised(update_asm, name):
+    """Each loop of the second-order update is packed double arithmetic in its own compile and in its copy in
+    ``update``'s module.  Written as one loop with branches, the update was scalar and cost a split step 3-4x
+    the first-order update's time per cell (``docs/kernels.md``).  While it was split into these loops they lost
+    their vector code when a helper taking the rows was inlined into them (numba left the rows' reference
+    counting in the loop), when the balance loop also stored the tracer into the new state, when the neighbours
+    were read at indices chosen by a select (LLVM cannot bound them), and when the friction's loads sat under
+    the run's switches (LLVM's cost model then kept the loop scalar)."""
+    rec = update_asm[name]
+    assert rec, f"muscl.{name} was never compiled by the update"
+    counts = [packed_double_ops(a) for a in own_code(rec)]
+    assert all(n >= MIN_PACKED for n in counts), (
+        f"muscl.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")
+    in_update = function_bodies("".join(update_asm["update"]))
+    copies = [packed_double_ops(in_update.get(symbol, "")) for _, symbol in rec]
+    assert all(n >= MIN_PACKED for n in copies), (
+        f"muscl.{name}'s copy in update's module is not vectorised: {copies} packed instructions")
