@@ -332,14 +332,20 @@ def own_code(compiled) -> list[str]:
     return [function_bodies(asm).get(symbol, "") for asm, symbol in compiled]
 
 
-@pytest.fixture(scope="module")
-def kernel_asm(tmp_path_factory):
+def _skip_unless_vector_host() -> None:
+    """Skip where the vector instructions cannot be checked: not an x86-64 host with AVX2, or numba not
+    compiling for this host's CPU."""
     if not _host_has_avx2():
         pytest.skip("vector instructions are checked on x86-64 hosts with AVX2 only")
     import numba
 
     if numba.config.DISABLE_JIT or (numba.config.CPU_NAME or "host") != "host":
         pytest.skip("numba does not compile for this host's CPU (NUMBA_DISABLE_JIT or NUMBA_CPU_NAME is set)")
+
+
+@pytest.fixture(scope="module")
+def kernel_asm(tmp_path_factory):
+    _skip_unless_vector_host()
     cache = tmp_path_factory.mktemp("numba-cache")   # a fresh cache: the kernels compile here, not load
     return dict(_run(ASM_SCRIPT, *VECTOR_KERNELS, pythonpath=REPO, cache_dir=cache), cache=str(cache))
 
@@ -425,12 +431,7 @@ UPDATE_ASM_SCRIPT = textwrap.dedent('''
 
 @pytest.fixture(scope="module")
 def update_asm(tmp_path_factory):
-    if not _host_has_avx2():
-        pytest.skip("vector instructions are checked on x86-64 hosts with AVX2 only")
-    import numba
-
-    if numba.config.DISABLE_JIT or (numba.config.CPU_NAME or "host") != "host":
-        pytest.skip("numba does not compile for this host's CPU (NUMBA_DISABLE_JIT or NUMBA_CPU_NAME is set)")
+    _skip_unless_vector_host()
     return _run(UPDATE_ASM_SCRIPT, *UPDATE_LOOPS, pythonpath=REPO, cache_dir=tmp_path_factory.mktemp("numba-cache"))
 
 
