@@ -633,29 +633,36 @@ def _shear_row(O, PS, Pj, PN, kapj, okS, okN, dt, sin_phi_int, do_y, i0, m, dw, 
 
 
 @njit(**_JIT)
-def _resist_row(O, Pj, Fj, Gs, Gn, cxx, cyy, cxy, lamj, dt, tanphi, visc, turb, do_y, curvature, i0, m):
-    """The reaction of walls and held faces, then basal friction with the drags, on the momenta in ``O`` of cells
-    ``i0 .. i0+m-1`` (the sources' closing part).  ``cxx``, ``cyy``, ``cxy``: the row's curvatures (used only if
-    ``curvature``).  Every term is computed for every cell and the run's switches select: with the loads under
-    the switches, LLVM's cost model kept the loop scalar."""
+def _contact_row(O, Fj, Gs, Gn, do_y, i0, m):
+    """The reaction of walls and held faces (:func:`solver.sources.no_penetration`) on the momenta in ``O`` of
+    cells ``i0 .. i0+m-1``: it comes before friction, which resists only what they leave."""
     for ii in range(m):
         i = _u(i0 + ii)
-        h = O[_OH, i]
         # a 1-D grid's y rows are its x rows: valid, and not used
         cs = Gs[FC, i] if do_y else 0.0
         cn = Gn[FC, i] if do_y else 0.0
-        # the reaction of walls and held faces first: friction resists only what they leave
-        sx, sy = no_penetration(O[_OU, i], O[_OV, i], Fj[FC, i], Fj[FC, i + _u(1)], cs, cn)
+        O[_OU, i], O[_OV, i] = no_penetration(O[_OU, i], O[_OV, i], Fj[FC, i], Fj[FC, i + _u(1)], cs, cn)
+
+
+@njit(**_JIT)
+def _friction_row(O, Pj, cxx, cyy, cxy, lamj, dt, tanphi, visc, turb, curvature, i0, m):
+    """Basal friction with the drags (:func:`solver.sources.stopping_impulse`) on the momenta in ``O`` of cells
+    ``i0 .. i0+m-1``.  ``cxx``, ``cyy``, ``cxy``: the row's curvatures (used only if ``curvature``).  Every term is
+    computed for every cell and the run's switches select: with the loads under the switches, LLVM's cost model
+    kept the loop scalar.  With nothing resisting (no friction angle, no drag) the impulse is the identity, bit
+    for bit, and :func:`update` does not run this loop."""
+    for ii in range(m):
+        i = _u(i0 + ii)
+        h = O[_OH, i]
+        sx = O[_OU, i]
+        sy = O[_OV, i]
         mm = math.sqrt(sx * sx + sy * sy)
         bent = centripetal_load(Pj[PGZ, i], cxx[i], cyy[i], cxy[i], sx / h, sy / h)
         load = bent if curvature else Pj[PGZ, i]
         res = basal_coulomb(lamj[i], load, h, tanphi)
         drag = pore_fluid_drag(visc, h) if visc > 0.0 else 0.0
         quad = turbulent_drag(turb, h) if turb > 0.0 else 0.0
-        # with nothing resisting (res, drag, quad all 0) this is the identity, bit for bit
-        sx, sy = stopping_impulse(sx, sy, mm, dt, res, drag, quad)
-        O[_OU, i] = sx
-        O[_OV, i] = sy
+        O[_OU, i], O[_OV, i] = stopping_impulse(sx, sy, mm, dt, res, drag, quad)
 
 
 @njit(**_JIT)
@@ -671,12 +678,26 @@ def _start_speed_row(O, Pj, h0H, h0U, h0V, h_dry, c_fac, i0, m):
 
 
 @njit(**_JIT)
+def _any_too_fast(O, Pj, dt, i0, m):
+    """Whether any cell ``i0 .. i0+m-1`` of the state in ``O`` is faster than its own dry-front speed plus
+    ``|g_bed| dt``.  None is in most rows, and then the speed limit, whose bound is at least that, leaves every
+    momentum of the row unchanged: :func:`update` stores the row without it (:func:`_store_row`)."""
+    fast = False
+    for ii in range(m):
+        i = _u(i0 + ii)
+        mx = O[_OU, i]
+        my = O[_OV, i]
+        fast |= math.sqrt(mx * mx + my * my) > (Pj[PSIG, i] + dt * Pj[PGBED, i]) * O[_OH, i]
+    return fast
+
+
+@njit(**_JIT)
 def _limit_row(O, PS, Pj, PN, S0, qnH, qnU, qnV, dt, h_dry, do_y, i0, m, dw, de):
     """The speed limit (:func:`solver.sources.speed_limit`) on the state in ``O`` of cells ``i0 .. i0+m-1``:
     the largest dry-front speed of the cell, its neighbours across x (``i - dw``, ``i + de``, ``dw``/``de`` 0 at
     the grid's edges) and across y (the rows ``PS``, ``PN``) and ``S0`` (the start of the step's, or the cell's
-    own again), plus ``|g_bed| dt``.  The state then goes to the row of ``qn``: a wall keeps its state there and
-    a dry cell loses its momentum.  A cell no faster than its own dry-front speed is untouched, bit for bit."""
+    own again), plus ``|g_bed| dt``.  The state then goes to the row of ``qn`` as :func:`_store_row` stores it.
+    A cell no faster than its own dry-front speed is untouched, bit for bit."""
     for ii in range(m):
         i = _u(i0 + ii)
         iw = i - _u(dw)
@@ -691,6 +712,23 @@ def _limit_row(O, PS, Pj, PN, S0, qnH, qnU, qnV, dt, h_dry, do_y, i0, m, dw, de)
         qnH[i] = h if fluid else qnH[i]      # a wall keeps its state
         qnU[i] = (mx if wet else 0.0) if fluid else qnU[i]
         qnV[i] = (my if wet else 0.0) if fluid else qnV[i]
+
+
+@njit(**_JIT)
+def _store_row(O, Pj, qnH, qnU, qnV, h_dry, i0, m):
+    """The state in ``O`` of cells ``i0 .. i0+m-1`` into the row of ``qn``: a wall keeps its state there and a
+    dry cell loses its momentum.  Selects and moves only: LLVM's cost model keeps it scalar."""
+    for ii in range(m):
+        i = _u(i0 + ii)
+        h = O[_OH, i]
+        mx = O[_OU, i]
+        my = O[_OV, i]
+        wall_h, wall_u, wall_v = qnH[i], qnU[i], qnV[i]
+        wet = h > h_dry
+        fluid = Pj[PWALL, i] == 0.0
+        qnH[i] = h if fluid else wall_h
+        qnU[i] = (mx if wet else 0.0) if fluid else wall_u
+        qnV[i] = (my if wet else 0.0) if fluid else wall_v
 
 
 @njit(inline="always", **_JIT)
@@ -725,9 +763,11 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
 
     Each row runs in loops over its cells in the order of the fractional steps, as the first-order row sweep's
     update does: the flux balance and gravity (:func:`_balance_row`), transverse shear (:func:`_shear_row`, only
-    where the scene has it), the contacts, friction and drag (:func:`_resist_row`, in the stages with sources),
-    then the speed limit (:func:`_limit_row`), each reading what the one before left in a scratch of six rows;
-    then the row's statistics (:func:`_row_stats`).
+    where the scene has it), the contacts (:func:`_contact_row`), friction and drag (:func:`_friction_row`, where
+    anything resists), all in the stages with sources, then the speed limit (:func:`_limit_row`, in a row with a
+    cell faster than its own dry-front speed, :func:`_any_too_fast`; else the plain store, :func:`_store_row`),
+    each reading what the one before left in a scratch of six rows; then the row's statistics
+    (:func:`_row_stats`).
     The loops over the interior of a row read their neighbours at fixed offsets, and the grid's first and last
     columns run as parts of their own (:func:`_row_parts`).  Each loop vectorises (``tests/test_compiled.py``):
     the friction and the speed limit are computed for every cell, and where nothing resists, or a cell is no
@@ -740,6 +780,7 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
     ny, nx = q0.shape[1], q0.shape[2]
     fy_on = do_y and flux_y
     m = i1 - i0
+    resists = (tanphi > 0.0) | (visc > 0.0) | (turb > 0.0)      # else the stopping impulse is the identity
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         hasS = j >= 1
@@ -763,14 +804,19 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
             for start, count, dw, de in _row_parts(i0, i1, nx):
                 _shear_row(O, PS, Pj, PN, kap[j], hasS, hasN, dt, sin_phi_int, do_y, start, count, dw, de)
         if sources:
-            _resist_row(O, Pj, Fj, Gs, Gn, aux[CXX, j], aux[CYY, j], aux[CXY, j], lam[j], dt, tanphi, visc, turb,
-                        do_y, curvature, i0, m)
-        if a > 0.0:
-            _start_speed_row(O, Pj, h0H, q_start[HU, j], q_start[HV, j], h_dry, c_fac, i0, m)
-        # max(sig, the cell's own) is sig: a stage that does not close Heun's step passes the cell's own
-        S0 = O[_OS] if a > 0.0 else Pj[PSIG]
-        for start, count, dw, de in _row_parts(i0, i1, nx):
-            _limit_row(O, PS, Pj, PN, S0, qnH, qnU, qnV, dt, h_dry, do_y, start, count, dw, de)
+            _contact_row(O, Fj, Gs, Gn, do_y, i0, m)
+        if sources and resists:
+            _friction_row(O, Pj, aux[CXX, j], aux[CYY, j], aux[CXY, j], lam[j], dt, tanphi, visc, turb, curvature,
+                          i0, m)
+        if _any_too_fast(O, Pj, dt, i0, m):
+            if a > 0.0:
+                _start_speed_row(O, Pj, h0H, q_start[HU, j], q_start[HV, j], h_dry, c_fac, i0, m)
+            # max(sig, the cell's own) is sig: a stage that does not close Heun's step passes the cell's own
+            S0 = O[_OS] if a > 0.0 else Pj[PSIG]
+            for start, count, dw, de in _row_parts(i0, i1, nx):
+                _limit_row(O, PS, Pj, PN, S0, qnH, qnU, qnV, dt, h_dry, do_y, start, count, dw, de)
+        else:
+            _store_row(O, Pj, qnH, qnU, qnV, h_dry, i0, m)
         if tracer:      # no source acts on the tracer
             for ii in range(m):
                 i = _u(i0 + ii)

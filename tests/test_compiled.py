@@ -269,6 +269,14 @@ def packed_double_ops(asm: str) -> int:
     return len(_PACKED.findall(asm))
 
 
+# Packed double-precision compares on ymm / zmm: a loop of selects only (the contacts) has no packed arithmetic.
+_PACKED_COMPARE = re.compile(r"^\s*vcmp\w*pd\s[^\n#]*%?[yz]mm\d", re.M)
+
+
+def packed_double_compares(asm: str) -> int:
+    return len(_PACKED_COMPARE.findall(asm))
+
+
 def vectorised(asm: str) -> bool:
     return packed_double_ops(asm) >= MIN_PACKED
 
@@ -398,9 +406,11 @@ def test_detector_sees_scalar_code(kernel_asm, name):
 
 
 # The loops of the second-order update (`solver.muscl.update`, every stage of both second-order steps): the flux
-# balance, transverse shear, the contacts and friction, the start's dry-front speeds, the speed limit and the
-# statistics.
-UPDATE_LOOPS = ("_balance_row", "_shear_row", "_resist_row", "_start_speed_row", "_limit_row", "_row_stats")
+# balance, transverse shear, the contacts and friction, the test for a cell too fast, the start's dry-front speeds,
+# the speed limit, and the statistics.  The plain store of a row that needs no speed limit (`_store_row`) is left out:
+# selects and moves only, which LLVM's cost model keeps scalar.
+UPDATE_LOOPS = ("_balance_row", "_shear_row", "_contact_row", "_friction_row", "_any_too_fast", "_start_speed_row",
+                "_limit_row", "_row_stats")
 
 UPDATE_ASM_SCRIPT = textwrap.dedent('''
     import json, sys
@@ -437,8 +447,8 @@ def update_asm(tmp_path_factory):
 
 @pytest.mark.parametrize("name", UPDATE_LOOPS)
 def test_second_order_update_loop_is_vectorised(update_asm, name):
-    """Each loop of the second-order update is packed double arithmetic in its own compile and in its copy in
-    ``update``'s module.  Written as one loop with branches, the update was scalar and cost a split step 3-4x
+    """Each loop of the second-order update is packed double arithmetic or compares (the contacts are selects
+    only) in its own compile and in its copy in ``update``'s module.  Written as one loop with branches, the update was scalar and cost a split step 3-4x
     the first-order update's time per cell (``docs/kernels.md``).  While it was split into these loops they lost
     their vector code when a helper taking the rows was inlined into them (numba left the rows' reference
     counting in the loop), when the balance loop also stored the tracer into the new state, when the neighbours
@@ -446,10 +456,14 @@ def test_second_order_update_loop_is_vectorised(update_asm, name):
     the run's switches (LLVM's cost model then kept the loop scalar)."""
     rec = update_asm[name]
     assert rec, f"muscl.{name} was never compiled by the update"
-    counts = [packed_double_ops(a) for a in own_code(rec)]
+
+    def packed(asm):
+        return packed_double_ops(asm) + packed_double_compares(asm)
+
+    counts = [packed(a) for a in own_code(rec)]
     assert all(n >= MIN_PACKED for n in counts), (
         f"muscl.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")
     in_update = function_bodies("".join(update_asm["update"]))
-    copies = [packed_double_ops(in_update.get(symbol, "")) for _, symbol in rec]
+    copies = [packed(in_update.get(symbol, "")) for _, symbol in rec]
     assert all(n >= MIN_PACKED for n in copies), (
         f"muscl.{name}'s copy in update's module is not vectorised: {copies} packed instructions")
