@@ -767,12 +767,12 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
     anything resists), all in the stages with sources, then the speed limit (:func:`_limit_row`, in a row with a
     cell faster than its own dry-front speed, :func:`_any_too_fast`; else the plain store, :func:`_store_row`),
     each reading what the one before left in a scratch of six rows; then the row's statistics
-    (:func:`_row_stats`).
-    The loops over the interior of a row read their neighbours at fixed offsets, and the grid's first and last
-    columns run as parts of their own (:func:`_row_parts`).  Each loop vectorises (``tests/test_compiled.py``):
-    the friction and the speed limit are computed for every cell, and where nothing resists, or a cell is no
-    faster than its own dry-front speed, they return its momentum bit for bit, so the results are those of the
-    one branchy, scalar loop this replaces, at a third to a half of its time (``docs/kernels.md``).
+    (:func:`_row_stats`).  The loops over the interior of a row read their neighbours at fixed offsets, and the
+    grid's first and last columns run as parts of their own (:func:`_row_parts`).  Each loop but the plain store
+    vectorises (``tests/test_compiled.py``).  The friction and the speed limit are computed for every cell they
+    run over, and where nothing resists, or a cell is no faster than its own dry-front speed, they return its
+    momentum bit for bit, so the results are those of the one branchy, scalar loop this replaces; with the
+    sources it takes about half that loop's time, without them as much (``docs/kernels.md``).
 
     Writes per-row statistics into ``stats`` (the ``ST_*`` columns of :mod:`solver.state`).  Depths within
     ``h_tol`` below zero (round-off of a cell that drains exactly) are set to zero and their volume recorded.
