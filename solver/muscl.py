@@ -38,20 +38,20 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .faces import cell_face_states, face_flux, face_hold, rest_hold_of, select_hold
+from .faces import (cell_face_states, face_flux, face_hold, held_speed, is_contact, mean_pressure, rest_hold_of,
+                    select_hold)
 from .riemann import face_balance, hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
                       no_penetration, pore_fluid_drag, signal_speed, speed_limit, stopping_impulse, transverse_shear,
                       turbulent_drag, wave_coefficient)
-from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HL, HU, HV, INVA, LEN,
+from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ, H, HELD_BOTH, HL, HU, HV, INVA, LEN,
                     MODE_ACTIVE, MODE_PASSIVE, MODE_SWITCHING, NFLUX, NOT_HELD, PAREA, PBAND, PGBED, PGX, PGY, PGZ,
                     PH, PHI_H, PHI_N, PHI_T, PIDX, PIDY, PINVA, PKG, PLAM, PLO_H, PLO_N, PLO_T, PSIG, PSTRESS, PU,
                     PV, PWALL, PWX, PWY, ST_CHANGED, ST_CLIPPED, ST_HMIN, ST_IHI, ST_ILO, ST_KE, ST_MOVING,
                     ST_MOVING_VOL)
 
 _u = np.uint64      # an unsigned index: numba then tests no negative index, which blocks vectorisation
-_UNDECIDED = 255     # a hold the vector pass of x_holds / y_holds leaves to the scalar one
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -115,56 +115,47 @@ def cell_coefficients(q, aux, lam, k_act, k_pass, mode, h_dry, j0, j1, i0, i1, k
                 kg[j, i] = wave_coefficient(kfix, Pj[PLAM, i], Pj[PGZ, i])
                 Pj[PKG, i] = kg[j, i]
         return
-    lo = max(i0, 1)
-    m = max(min(i1, nx - 1) - lo, 0)
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         Pj = P[j]
-        PS = P[j - 1] if j >= 1 else Pj
+        PS = P[j - 1] if j >= 1 else Pj     # a row beyond the grid: the cell stands in for its neighbour
         PN = P[j + 1] if j + 1 < ny else Pj
-        hasS = j >= 1
-        hasN = j + 1 < ny
-        # the interior columns in one loop without index tests, the edge columns after it
-        for ii in range(m):
-            i = _u(lo + ii)
-            k = _cell_k(Pj, PS, PN, i - _u(1), i, i + _u(1), True, True, hasS, hasN, kap[j, i], h_dry, k_act,
-                        k_pass, kfix, switching, strain_k, dt_prev)
-            kap[j, i] = k
-            kg[j, i] = wave_coefficient(k, Pj[PLAM, i], Pj[PGZ, i])
-            Pj[PKG, i] = kg[j, i]
-        for i in (i0, i1 - 1):
-            if i >= lo and i < lo + m:
-                continue
-            k = _cell_k(Pj, PS, PN, max(i - 1, 0), i, min(i + 1, nx - 1), i >= 1, i + 1 < nx, hasS, hasN,
-                        kap[j, i], h_dry, k_act, k_pass, kfix, switching, strain_k, dt_prev)
-            kap[j, i] = k
-            kg[j, i] = wave_coefficient(k, Pj[PLAM, i], Pj[PGZ, i])
-            Pj[PKG, i] = kg[j, i]
+        for start, count, dw, de in _row_parts(i0, i1, nx):
+            _k_row(Pj, PS, PN, kap[j], kg[j], h_dry, k_act, k_pass, kfix, strain_k, dt_prev, start, count, dw, de)
 
 
 @njit(inline="always", **_JIT)
-def _wet_neighbour(Pn, i, has, comp, own, h_dry):
-    """Component ``comp`` of the packed cell ``Pn[:, i]`` if it exists (``has``), is fluid and wet, else ``own``."""
-    return Pn[comp, i] if has & (Pn[PWALL, i] == 0.0) & (Pn[PH, i] > h_dry) else own
+def _wet_or(x, wall, h, own, h_dry):
+    """A neighbour's component ``x`` if it is fluid and wet (its ``wall`` flag and depth ``h``), else ``own``."""
+    return x if (wall == 0.0) & (h > h_dry) else own
 
 
-@njit(inline="always", **_JIT)
-def _cell_k(Pj, PS, PN, iw, i, ie, hasW, hasE, hasS, hasN, k_prev, h_dry, k_act, k_pass, kfix, switching, strain_k,
-            dt_prev):
-    """k_ap of cell i of the packed row ``Pj`` (its rows below and above ``PS``/``PN``, its columns ``iw``/``ie``
-    beside it; ``has*``: those neighbours exist), in select form: the fixed k of the mode, or with switching k the
-    sign of the divergence of the wet neighbours' velocities (:func:`cell_coefficients`)."""
-    h = Pj[PH, i]
-    u = Pj[PU, i]
-    v = Pj[PV, i]
-    ue = _wet_neighbour(Pj, ie, hasE, PU, u, h_dry)
-    uw = _wet_neighbour(Pj, iw, hasW, PU, u, h_dry)
-    vn = _wet_neighbour(PN, i, hasN, PV, v, h_dry)
-    vs = _wet_neighbour(PS, i, hasS, PV, v, h_dry)
-    k = lateral_stress_k((ue - uw) + (vn - vs), Pj[PBAND, i], k_act, k_pass)
-    if strain_k > 0.0:
-        k = mobilised_k(k, k_prev, abs((ue - uw) * Pj[PIDX, i] + (vn - vs) * Pj[PIDY, i]), dt_prev, strain_k)
-    return k if switching & (h > h_dry) & ((u != 0.0) | (v != 0.0) | (strain_k > 0.0)) else kfix
+@njit(**_JIT)
+def _k_row(Pj, PS, PN, kapj, kgj, h_dry, k_act, k_pass, kfix, strain_k, dt_prev, i0, m, dw, de):
+    """Switching k_ap, ``kg`` and ``P[PKG]`` of cells ``i0 .. i0+m-1`` of the packed row ``Pj`` (the rows ``PS``
+    and ``PN`` below and above it, the row itself beyond the grid), in select form: the sign of the divergence
+    of the wet, fluid neighbours' velocities (:func:`solver.sources.lateral_stress_k`), relaxed by
+    :func:`solver.sources.mobilised_k` where ``strain_k > 0``; ``kfix`` in a dry cell and in one at rest without
+    mobilisation.  The cells across x are ``i - dw`` and ``i + de`` (0 at the grid's first and last column: the
+    cell itself, which stands in for a missing neighbour as a dry or wall one does).  Every load is made before
+    the selects (:func:`_cell_states_row`)."""
+    for ii in range(m):
+        i = _u(i0 + ii)
+        iw = i - _u(dw)
+        ie = i + _u(de)
+        h, u, v, band = Pj[PH, i], Pj[PU, i], Pj[PV, i], Pj[PBAND, i]
+        ue = _wet_or(Pj[PU, ie], Pj[PWALL, ie], Pj[PH, ie], u, h_dry)
+        uw = _wet_or(Pj[PU, iw], Pj[PWALL, iw], Pj[PH, iw], u, h_dry)
+        vn = _wet_or(PN[PV, i], PN[PWALL, i], PN[PH, i], v, h_dry)
+        vs = _wet_or(PS[PV, i], PS[PWALL, i], PS[PH, i], v, h_dry)
+        idx, idy, k_prev = Pj[PIDX, i], Pj[PIDY, i], kapj[i]
+        k = lateral_stress_k((ue - uw) + (vn - vs), band, k_act, k_pass)
+        if strain_k > 0.0:
+            k = mobilised_k(k, k_prev, abs((ue - uw) * idx + (vn - vs) * idy), dt_prev, strain_k)
+        k = k if (h > h_dry) & ((u != 0.0) | (v != 0.0) | (strain_k > 0.0)) else kfix
+        kapj[i] = k
+        kgj[i] = wave_coefficient(k, Pj[PLAM, i], Pj[PGZ, i])
+        Pj[PKG, i] = kgj[i]
 
 
 @njit(inline="always", **_JIT)
@@ -233,72 +224,85 @@ def _put(Y, k, fh, fn, ft, fl, fc):
     Y[FC, k] = fc
 
 
-@njit(inline="always", **_JIT)
-def _cell_states(PW, iw, Pc, i, PE, ie, un, ut, width, half_dt):
-    """The MUSCL states of cell ``i`` of the packed row ``Pc`` at its low and high faces along one direction
-    (:func:`solver.faces.cell_face_states`; ``un``/``ut`` the rows of its normal and tangential velocity, its
-    neighbours below and above cell ``iw`` of ``PW`` and ``ie`` of ``PE``, a wall replaced by the cell itself;
-    ``width`` the row of its width along the normal; ``half_dt`` as :func:`x_fluxes`) into ``PLO_*``, ``PHI_*``:
-    each cell is reconstructed once for both of its faces."""
-    h, u, v = Pc[PH, i], Pc[un, i], Pc[ut, i]
-    inW = PW[PWALL, iw] == 0.0
-    inE = PE[PWALL, ie] == 0.0
-    hW = PW[PH, iw] if inW else h
-    uW = PW[un, iw] if inW else u
-    vW = PW[ut, iw] if inW else v
-    hE = PE[PH, ie] if inE else h
-    uE = PE[un, ie] if inE else u
-    vE = PE[ut, ie] if inE else v
-    nu = half_dt / Pc[width, i] if half_dt > 0.0 else 0.0
-    lo_h, lo_n, lo_t, hi_h, hi_n, hi_t = cell_face_states(hW, uW, vW, h, u, v, hE, uE, vE, Pc[PKG, i], nu)
-    Pc[PLO_H, i] = lo_h
-    Pc[PLO_N, i] = lo_n
-    Pc[PLO_T, i] = lo_t
-    Pc[PHI_H, i] = hi_h
-    Pc[PHI_N, i] = hi_n
-    Pc[PHI_T, i] = hi_t
+@njit(**_JIT)
+def _cell_states_row(PW, Pc, PE, dw, de, un, ut, width, half_dt, c0, m):
+    """The MUSCL states of cells ``c0 .. c0+m-1`` of the packed row ``Pc`` at their low and high faces along one
+    direction (:func:`solver.faces.cell_face_states`) into ``PLO_*``, ``PHI_*``: each cell is reconstructed once
+    for both of its faces.  ``un``/``ut`` are the rows of the normal and tangential velocity, ``width`` that of
+    the cell's width along the normal, ``half_dt`` as :func:`x_fluxes`; cell ``i``'s neighbours are cell
+    ``i - dw`` of ``PW`` and ``i + de`` of ``PE`` (x faces: the row itself, 1 and 1; y faces: the rows beside it,
+    0 and 0), a wall replaced by the cell itself.  Every load is made whichever state the selects then pick: a
+    load under a condition kept the loop scalar (``tests/test_compiled.py``)."""
+    for cc in range(m):
+        i = _u(c0 + cc)
+        iw = i - _u(dw)
+        ie = i + _u(de)
+        h, u, v, kg, dx = Pc[PH, i], Pc[un, i], Pc[ut, i], Pc[PKG, i], Pc[width, i]
+        inW = PW[PWALL, iw] == 0.0
+        inE = PE[PWALL, ie] == 0.0
+        hW, uW, vW = PW[PH, iw], PW[un, iw], PW[ut, iw]
+        hE, uE, vE = PE[PH, ie], PE[un, ie], PE[ut, ie]
+        nu = half_dt / dx if half_dt > 0.0 else 0.0
+        lo_h, lo_n, lo_t, hi_h, hi_n, hi_t = cell_face_states(
+            hW if inW else h, uW if inW else u, vW if inW else v, h, u, v,
+            hE if inE else h, uE if inE else u, vE if inE else v, kg, nu)
+        Pc[PLO_H, i] = lo_h
+        Pc[PLO_N, i] = lo_n
+        Pc[PLO_T, i] = lo_t
+        Pc[PHI_H, i] = hi_h
+        Pc[PHI_N, i] = hi_n
+        Pc[PHI_T, i] = hi_t
 
 
-@njit(inline="always", **_JIT)
-def _vector_face(PL, iL, PR, iR, un, ut, gn, length, dist, tanphi, h_dry, decide, was_held):
-    """The flux through the face between cell ``iL`` of the packed row ``PL`` and cell ``iR`` of ``PR`` (``un``/
-    ``ut``/``gn`` the rows of the normal and tangential velocity and of the gravity along the normal), in select
-    form for the vector pass: the cells' MUSCL states at the face, which :func:`_cell_states` wrote,
-    :func:`solver.riemann.hllc_select` and the hold that :func:`solver.faces.face_flux` would decide (``decide``)
-    or ``was_held``.  Returns ``(F_h, F_n, F_t, F_lambda, |S| L/A, hold, ordinary)``: a face that is not
-    ``ordinary`` (a wall, or held) is left to the scalar pass."""
-    inL = PL[PWALL, iL] == 0.0
-    inR = PR[PWALL, iR] == 0.0
-    hL, unL, utL = PL[PH, iL], PL[un, iL], PL[ut, iL]
-    hR, unR, utR = PR[PH, iR], PR[un, iR], PR[ut, iR]
-    kgL, lamL = PL[PKG, iL], PL[PLAM, iL]
-    kgR, lamR = PR[PKG, iR], PR[PLAM, iR]
-    hLf, uLf, vLf = PL[PHI_H, iL], PL[PHI_N, iL], PL[PHI_T, iL]
-    hRf, uRf, vRf = PR[PLO_H, iR], PR[PLO_N, iR], PR[PLO_T, iR]
-    hwL = hLf if hLf > h_dry else 0.0
-    hwR = hRf if hRf > h_dry else 0.0
-    fh, fn, ft, fl, spd = hllc_select(
-        hLf, uLf, vLf, lamL, kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL, 1.0 / (hwL if hwL > 0.0 else 1.0),
-        hRf, uRf, vRf, lamR, kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR, 1.0 / (hwR if hwR > 0.0 else 1.0),
-        h_dry)
-    restL = (unL == 0.0) & (utL == 0.0)
-    restR = (unR == 0.0) & (utR == 0.0)
-    drive, resist = face_balance(hL, kgL, PL[gn, iL], (1.0 - lamL) * tanphi * PL[PGZ, iL],
-                                 hR, kgR, PR[gn, iR], (1.0 - lamR) * tanphi * PR[PGZ, iR], dist)
-    decided = select_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
-    hold = decided if decide else was_held
-    w = length * max(PL[PINVA, iL], PR[PINVA, iR])
-    return fh, fn, ft, fl, spd * w, hold, inL & inR & (hold == NOT_HELD)
-
-
-@njit(inline="always", **_JIT)
-def _put_vector(Y, Hr, k, fh, fn, ft, fl, sw, hold, ordinary):
-    """What the vector pass found for face k into its row of faces ``Y`` (:func:`_put`, no contact), its ``|S|
-    L/A`` and whether the scalar pass must redo it (``FS``, ``FX``), and its hold into the row of holds ``Hr``."""
-    _put(Y, k, fh, fn, ft, fl, 0.0)
-    Y[FS, k] = sw
-    Y[FX, k] = 0.0 if ordinary else 1.0
-    Hr[k] = np.uint8(hold)
+@njit(**_JIT)
+def _vector_faces_row(PL, PR, dl, Y, Hr, Lr, Dr, un, ut, gn, tanphi, h_dry, decide, f0, m):
+    """The fluxes through faces ``f0 .. f0+m-1`` of a row of faces, in select form, the vector pass of
+    :func:`x_fluxes` and :func:`y_fluxes`: face ``f`` lies between cell ``f - dl`` of the packed row ``PL`` and
+    cell ``f`` of ``PR`` (x faces: one row, ``dl = 1``; y faces: the rows on either side, 0); ``un``/``ut``/``gn``
+    are the rows of the normal and tangential velocity and of the gravity along the normal, ``Lr``/``Dr`` the
+    faces' lengths and distances.  Per face: the cells' MUSCL states at the face, which
+    :func:`_cell_states_row` wrote, :func:`solver.riemann.hllc_select`, and the hold that
+    :func:`solver.faces.face_flux` would decide (``decide``) or the one in ``Hr``; a face held between two
+    resting cells gets the held flux of :func:`solver.faces.held_flux`.  Into the row of faces ``Y`` go the
+    flux and contact, its ``|S| L/A`` (``FS``) and whether the scalar pass must redo it (``FX``: a wall, or a
+    face held with one side moving); into ``Hr`` the hold.  The loads are made before any select, as in
+    :func:`_cell_states_row`."""
+    for ff in range(m):
+        iR = _u(f0 + ff)
+        iL = iR - _u(dl)
+        inL = PL[PWALL, iL] == 0.0
+        inR = PR[PWALL, iR] == 0.0
+        hL, unL, utL, kgL, lamL = PL[PH, iL], PL[un, iL], PL[ut, iL], PL[PKG, iL], PL[PLAM, iL]
+        hR, unR, utR, kgR, lamR = PR[PH, iR], PR[un, iR], PR[ut, iR], PR[PKG, iR], PR[PLAM, iR]
+        hLf, uLf, vLf = PL[PHI_H, iL], PL[PHI_N, iL], PL[PHI_T, iL]
+        hRf, uRf, vRf = PR[PLO_H, iR], PR[PLO_N, iR], PR[PLO_T, iR]
+        gnL, gzL, iaL = PL[gn, iL], PL[PGZ, iL], PL[PINVA, iL]
+        gnR, gzR, iaR = PR[gn, iR], PR[PGZ, iR], PR[PINVA, iR]
+        length, dist, was_held = Lr[iR], Dr[iR], Hr[iR]
+        hwL = hLf if hLf > h_dry else 0.0
+        hwR = hRf if hRf > h_dry else 0.0
+        fh, fn, ft, fl, spd = hllc_select(
+            hLf, uLf, vLf, lamL, kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL, 1.0 / (hwL if hwL > 0.0 else 1.0),
+            hRf, uRf, vRf, lamR, kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR, 1.0 / (hwR if hwR > 0.0 else 1.0),
+            h_dry)
+        restL = (unL == 0.0) & (utL == 0.0)
+        restR = (unR == 0.0) & (utR == 0.0)
+        drive, resist = face_balance(hL, kgL, gnL, (1.0 - lamL) * tanphi * gzL,
+                                     hR, kgR, gnR, (1.0 - lamR) * tanphi * gzR, dist)
+        decided = select_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
+        hold = decided if decide else np.int64(was_held)
+        # held between two resting cells: solver.faces.held_flux of the cells' own states (no mass, their mean
+        # pressure, a contact where both are wet); a face held with one side moving is left to the scalar pass
+        both = hold == HELD_BOTH
+        ordinary = inL & inR & ((hold == NOT_HELD) | both)
+        Y[FH, iR] = 0.0 if both else fh
+        Y[FN, iR] = mean_pressure(hL, kgL, hR, kgR) if both else fn
+        Y[FT, iR] = 0.0 if both else ft
+        Y[FL, iR] = 0.0 if both else fl
+        Y[FC, iR] = 1.0 if both & is_contact(HELD_BOTH, hL, hR, h_dry) else 0.0
+        Y[FS, iR] = (held_speed(hL, kgL, hR, kgR) if both else spd) * (length * max(iaL, iaR))
+        Y[FX, iR] = 0.0 if ordinary else 1.0
+        Hr[iR] = np.uint8(hold)
 
 
 @njit(parallel=True, **_JIT)
@@ -320,15 +324,10 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
         Hj = held[j]
         Lj = fx[LEN, j]
         Dj = fx[DIST, j]
-        # the cells lo-1 .. lo+m-1 on either side of the vector pass's faces
-        for cc in range(m + 1 if m > 0 else 0):
-            c = _u(lo - 1 + cc)
-            _cell_states(Pj, c - _u(1), Pj, c, Pj, c + _u(1), PU, PV, PWX, half_dt)
-        for ff in range(max(m, 0)):
-            f = _u(lo + ff)
-            fh, fn, ft, fl, sw, hold, ordinary = _vector_face(
-                Pj, f - _u(1), Pj, f, PU, PV, PGX, Lj[f], Dj[f], tanphi, h_dry, not reuse_held, Hj[f])
-            _put_vector(Fj, Hj, f, fh, fn, ft, fl, sw, hold, ordinary)
+        if m > 0:
+            # the cells lo-1 .. lo+m-1 on either side of the vector pass's faces
+            _cell_states_row(Pj, Pj, Pj, 1, 1, PU, PV, PWX, half_dt, lo - 1, m + 1)
+            _vector_faces_row(Pj, Pj, 1, Fj, Hj, Lj, Dj, PU, PV, PGX, tanphi, h_dry, not reuse_held, lo, m)
         smax = 0.0
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
@@ -369,12 +368,7 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
         nr = min(j1, ny - 2) + 1 - ra
         for rr in prange(max(nr, 0)):
             r = np.int64(ra + rr)
-            PS = P[r - 1]
-            Pr = P[r]
-            PN = P[r + 1]
-            for ii in range(i1 - i0):
-                i = _u(i0 + ii)
-                _cell_states(PS, i, Pr, i, PN, i, PV, PU, PWY, half_dt)
+            _cell_states_row(P[r - 1], P[r], P[r + 1], 0, 0, PV, PU, PWY, half_dt, i0, i1 - i0)
     for ff in prange(j1 + 1 - j0):
         f = np.int64(j0 + ff)
         jL = f - 1
@@ -382,16 +376,8 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
         Gf = G[f]
         vector = half_dt >= 0.0 and f >= 2 and f <= ny - 2
         if vector:
-            PL = P[f - 1]
-            PR = P[f]
-            Hf = held[f]
-            Lf = fy[LEN, f]
-            Df = fy[DIST, f]
-            for ii in range(i1 - i0):
-                i = _u(i0 + ii)
-                fh, fn, ft, fl, sw, hold, ordinary = _vector_face(
-                    PL, i, PR, i, PV, PU, PGY, Lf[i], Df[i], tanphi, h_dry, not reuse_held, Hf[i])
-                _put_vector(Gf, Hf, i, fh, fn, ft, fl, sw, hold, ordinary)
+            _vector_faces_row(P[f - 1], P[f], 0, Gf, held[f], fy[LEN, f], fy[DIST, f], PV, PU, PGY, tanphi, h_dry,
+                              not reuse_held, i0, i1 - i0)
         smax = 0.0
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
@@ -415,30 +401,43 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
         rowmax[f] = smax
 
 
-@njit(inline="always", **_JIT)
-def _vector_hold(PL, iL, PR, iR, un, ut, gn, dist, tanphi):
-    """The hold of the face between cell ``iL`` of the packed row ``PL`` and cell ``iR`` of ``PR``, as
-    :func:`solver.faces.face_hold` decides it, in select form for a vector pass: ``(hold, undecided)``, where
-    ``undecided`` marks a face between two fluid cells with one side at rest, whose hold needs the face's flux
-    and is left to the scalar pass."""
-    inL = PL[PWALL, iL] == 0.0
-    inR = PR[PWALL, iR] == 0.0
-    hL, hR = PL[PH, iL], PR[PH, iR]
-    restL = (PL[un, iL] == 0.0) & (PL[ut, iL] == 0.0)
-    restR = (PR[un, iR] == 0.0) & (PR[ut, iR] == 0.0)
-    drive, resist = face_balance(hL, PL[PKG, iL], PL[gn, iL], (1.0 - PL[PLAM, iL]) * tanphi * PL[PGZ, iL],
-                                 hR, PR[PKG, iR], PR[gn, iR], (1.0 - PR[PLAM, iR]) * tanphi * PR[PGZ, iR], dist)
-    fluid = inL & inR
-    both = rest_hold_of(hL, hR, drive, resist)
-    return both if fluid & restL & restR else NOT_HELD, fluid & (restL != restR)
+@njit(**_JIT)
+def _vector_holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, h_dry, f0, m):
+    """The holds of faces ``f0 .. f0+m-1`` of a row of faces (cells and arguments as :func:`_vector_faces_row`)
+    into ``Hr``, as the first-order row sweep decides them (:func:`solver.faces.select_hold`, in select form):
+    between two resting cells from the column balance, with one side at rest also from the mass flux of
+    :func:`solver.riemann.hllc_select` between the two cells' states, and never next to a wall.  That flux is
+    :func:`solver.faces.face_hold`'s up to rounding (it takes :func:`solver.riemann.hllc`), so a face whose
+    flux rounds to zero either way may be decided otherwise than there."""
+    for ff in range(m):
+        iR = _u(f0 + ff)
+        iL = iR - _u(dl)
+        inL = PL[PWALL, iL] == 0.0
+        inR = PR[PWALL, iR] == 0.0
+        hL, uL, vL, kgL, lamL, gnL, gzL = PL[PH, iL], PL[un, iL], PL[ut, iL], PL[PKG, iL], PL[PLAM, iL], PL[gn, iL], \
+            PL[PGZ, iL]
+        hR, uR, vR, kgR, lamR, gnR, gzR = PR[PH, iR], PR[un, iR], PR[ut, iR], PR[PKG, iR], PR[PLAM, iR], PR[gn, iR], \
+            PR[PGZ, iR]
+        hwL = hL if hL > h_dry else 0.0
+        hwR = hR if hR > h_dry else 0.0
+        fh = hllc_select(
+            hL, uL, vL, lamL, kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL, 1.0 / (hwL if hwL > 0.0 else 1.0),
+            hR, uR, vR, lamR, kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR, 1.0 / (hwR if hwR > 0.0 else 1.0),
+            h_dry)[0]
+        restL = (uL == 0.0) & (vL == 0.0)
+        restR = (uR == 0.0) & (vR == 0.0)
+        drive, resist = face_balance(hL, kgL, gnL, (1.0 - lamL) * tanphi * gzL,
+                                     hR, kgR, gnR, (1.0 - lamR) * tanphi * gzR, Dr[iR])
+        hold = select_hold(restL, restR, hL, uL, hR, uR, fh, drive, resist, h_dry)
+        Hr[iR] = np.uint8(hold if inL & inR else NOT_HELD)
 
 
 @njit(parallel=True, **_JIT)
 def x_holds(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, j0, j1, i0, i1, held, P):
     """The holds of the x faces f = i0 .. i1 of rows j0 .. j1-1 as the first-order step decides them from ``q``
     (its coefficients and packed cells ``P`` in place), without their fluxes: those a split step's second sweep
-    keeps.  A vector pass (:func:`_vector_hold`) decides every face between two grid cells but those with one
-    side at rest, which the scalar :func:`_face_hold` decides, with the edges."""
+    keeps.  A vector pass (:func:`_vector_holds_row`) decides every face between two grid cells, the scalar
+    :func:`_face_hold` the grid's edges."""
     nx = q.shape[2]
     lo = max(i0, 1)
     m = max(min(i1, nx - 1) + 1 - lo, 0)
@@ -447,13 +446,10 @@ def x_holds(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, j0, j1, i0, i1, held,
         Pj = P[j]
         Hj = held[j]
         Dj = fx[DIST, j]
-        for ff in range(m):
-            f = _u(lo + ff)
-            hold, undecided = _vector_hold(Pj, f - _u(1), Pj, f, PU, PV, PGX, Dj[f], tanphi)
-            Hj[f] = np.uint8(_UNDECIDED if undecided else hold)
+        _vector_holds_row(Pj, Pj, 1, Hj, Dj, PU, PV, PGX, tanphi, h_dry, lo, m)
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
-            if f >= lo and f < lo + m and Hj[f] != _UNDECIDED:
+            if f >= lo and f < lo + m:
                 continue
             Hj[f] = _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, f >= 1 and wall[j, f - 1] == 0,
                                j, f - 1, f < nx and wall[j, f] == 0, j, f, Dj[f])
@@ -470,16 +466,10 @@ def y_holds(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, j0, j1, i0, i1, held,
         Df = fy[DIST, f]
         vector = f >= 1 and f <= ny - 1
         if vector:
-            PL = P[f - 1]
-            PR = P[f]
-            for ii in range(i1 - i0):
-                i = _u(i0 + ii)
-                hold, undecided = _vector_hold(PL, i, PR, i, PV, PU, PGY, Df[i], tanphi)
-                Hf[i] = np.uint8(_UNDECIDED if undecided else hold)
+            _vector_holds_row(P[f - 1], P[f], 0, Hf, Df, PV, PU, PGY, tanphi, h_dry, i0, i1 - i0)
+            continue
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
-            if vector and Hf[i] != _UNDECIDED:
-                continue
             Hf[i] = _face_hold(q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, f >= 1 and wall[f - 1, i] == 0,
                                f - 1, i, f < ny and wall[f, i] == 0, f, i, Df[i])
 
@@ -692,12 +682,12 @@ def _any_too_fast(O, Pj, dt, i0, m):
 
 
 @njit(**_JIT)
-def _limit_row(O, PS, Pj, PN, S0, qnH, qnU, qnV, dt, h_dry, do_y, i0, m, dw, de):
+def _limit_row(O, PS, Pj, PN, S0, dt, do_y, i0, m, dw, de):
     """The speed limit (:func:`solver.sources.speed_limit`) on the state in ``O`` of cells ``i0 .. i0+m-1``:
     the largest dry-front speed of the cell, its neighbours across x (``i - dw``, ``i + de``, ``dw``/``de`` 0 at
     the grid's edges) and across y (the rows ``PS``, ``PN``) and ``S0`` (the start of the step's, or the cell's
-    own again), plus ``|g_bed| dt``.  The state then goes to the row of ``qn`` as :func:`_store_row` stores it.
-    A cell no faster than its own dry-front speed is untouched, bit for bit."""
+    own again), plus ``|g_bed| dt``, the limited momenta back into ``O``.  A cell no faster than its own
+    dry-front speed is untouched, bit for bit."""
     for ii in range(m):
         i = _u(i0 + ii)
         iw = i - _u(dw)
@@ -706,12 +696,7 @@ def _limit_row(O, PS, Pj, PN, S0, qnH, qnU, qnV, dt, h_dry, do_y, i0, m, dw, de)
         sig = max(Pj[PSIG, i], max(Pj[PSIG, ie], Pj[PSIG, iw]))
         sig = max(sig, max(PN[PSIG, i], PS[PSIG, i])) if do_y else sig
         sig = max(sig, S0[i])
-        mx, my = speed_limit(O[_OU, i], O[_OV, i], h, sig + dt * Pj[PGBED, i])
-        wet = h > h_dry
-        fluid = Pj[PWALL, i] == 0.0
-        qnH[i] = h if fluid else qnH[i]      # a wall keeps its state
-        qnU[i] = (mx if wet else 0.0) if fluid else qnU[i]
-        qnV[i] = (my if wet else 0.0) if fluid else qnV[i]
+        O[_OU, i], O[_OV, i] = speed_limit(O[_OU, i], O[_OV, i], h, sig + dt * Pj[PGBED, i])
 
 
 @njit(**_JIT)
@@ -814,9 +799,8 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
             # max(sig, the cell's own) is sig: a stage that does not close Heun's step passes the cell's own
             S0 = O[_OS] if a > 0.0 else Pj[PSIG]
             for start, count, dw, de in _row_parts(i0, i1, nx):
-                _limit_row(O, PS, Pj, PN, S0, qnH, qnU, qnV, dt, h_dry, do_y, start, count, dw, de)
-        else:
-            _store_row(O, Pj, qnH, qnU, qnV, h_dry, i0, m)
+                _limit_row(O, PS, Pj, PN, S0, dt, do_y, start, count, dw, de)
+        _store_row(O, Pj, qnH, qnU, qnV, h_dry, i0, m)
         if tracer:      # no source acts on the tracer
             for ii in range(m):
                 i = _u(i0 + ii)

@@ -448,8 +448,8 @@ def update_asm(tmp_path_factory):
 @pytest.mark.parametrize("name", UPDATE_LOOPS)
 def test_second_order_update_loop_is_vectorised(update_asm, name):
     """Each loop of the second-order update is packed double arithmetic or compares (the contacts are selects
-    only) in its own compile and in its copy in ``update``'s module.  Written as one loop with branches, the update was scalar and cost a split step 3-4x
-    the first-order update's time per cell (``docs/kernels.md``).  While it was split into these loops they lost
+    only) in its own compile and in its copy in ``update``'s module.  Written as one loop with branches, the
+    update was scalar and cost a split step 3-4x the first-order update's time per cell (``docs/kernels.md``).  While it was split into these loops they lost
     their vector code when a helper taking the rows was inlined into them (numba left the rows' reference
     counting in the loop), when the balance loop also stored the tracer into the new state, when the neighbours
     were read at indices chosen by a select (LLVM cannot bound them), and when the friction's loads sat under
@@ -467,3 +467,63 @@ def test_second_order_update_loop_is_vectorised(update_asm, name):
     copies = [packed(in_update.get(symbol, "")) for _, symbol in rec]
     assert all(n >= MIN_PACKED for n in copies), (
         f"muscl.{name}'s copy in update's module is not vectorised: {copies} packed instructions")
+
+
+# The vector passes of the second-order faces, holds and coefficients (`solver.muscl`): each cell's face states, the
+# faces in select form, the holds decided without a flux, and switching k.  Their callers (`x_fluxes`, `y_fluxes`,
+# `x_holds`, `y_holds`, `cell_coefficients`) take minutes to compile, the scalar face pass above all, so the script
+# compiles the loops alone, called with a stepper's own arrays (the types the callers pass), and checks their own
+# compile: the code a process that compiles the kernels runs.  Their copies in the callers' modules are optimised
+# again there and were vectorised when checked by hand (docs/kernels.md).
+FACE_LOOPS = ("_cell_states_row", "_vector_faces_row", "_vector_holds_row", "_k_row")
+
+FACE_ASM_SCRIPT = textwrap.dedent('''
+    import json, sys
+    import numpy as np
+    from solver import Material, Scene, Terrain, muscl
+    from solver.plan import initial_state, make_setup
+    from solver.state import DIST, LEN, PGX, PGY, PU, PV, PWX, PWY
+    from solver.steppers import make_stepper
+
+    t = Terrain.plane(slope_deg=35.0, nx=12, ny=6, dx=0.01)
+    scene, mat = Scene(t, depth=np.full(t.shape, 0.02)), Material(phi_bed=25, phi_int=35)
+    setup = make_setup(scene, mat, 2, split=True)
+    state = initial_state(scene, mat, setup)
+    p = make_stepper(setup, state)
+    P, j = p.P, 3
+    # x faces of row j (one row, offsets 1) with MUSCL-Hancock states, y faces between rows j-1 and j (offsets 0)
+    muscl._cell_states_row(P[j], P[j], P[j], 1, 1, PU, PV, PWX, 1e-4, 1, 10)
+    muscl._cell_states_row(P[j - 1], P[j], P[j + 1], 0, 0, PV, PU, PWY, 1e-4, 0, 12)
+    muscl._vector_faces_row(P[j], P[j], 1, p.F[j], p.held_x[j], setup.fx[LEN, j], setup.fx[DIST, j], PU, PV, PGX,
+                            setup.tanphi, setup.h_dry, True, 2, 9)
+    muscl._vector_faces_row(P[j - 1], P[j], 0, p.G[j], p.held_y[j], setup.fy[LEN, j], setup.fy[DIST, j], PV, PU,
+                            PGY, setup.tanphi, setup.h_dry, False, 0, 12)
+    muscl._vector_holds_row(P[j], P[j], 1, p.held_x[j], setup.fx[DIST, j], PU, PV, PGX, setup.tanphi, setup.h_dry, 1,
+                            11)
+    muscl._k_row(P[j], P[j - 1], P[j + 1], state.kap[j], p.kg[j], setup.h_dry, setup.k_act, setup.k_pass, 1.0,
+                 setup.k_strain, 1e-4, 1, 10, 1, 1)
+    out = {}
+    for name in sys.argv[1:]:
+        d = getattr(muscl, name)
+        out[name] = [(d.inspect_asm(s), d.overloads[s].fndesc.mangled_name) for s in d.signatures]
+    print(json.dumps(out))
+''')
+
+
+@pytest.fixture(scope="module")
+def face_asm(tmp_path_factory):
+    _skip_unless_vector_host()
+    return _run(FACE_ASM_SCRIPT, *FACE_LOOPS, pythonpath=REPO, cache_dir=tmp_path_factory.mktemp("numba-cache"))
+
+
+@pytest.mark.parametrize("name", FACE_LOOPS)
+def test_second_order_face_loop_is_vectorised(face_asm, name):
+    """Each vector pass of the second-order faces, holds and coefficients is packed double arithmetic or
+    compares in its own compile.  Written inline in their callers, with helpers that took the packed rows and
+    loads under selects (a wall's neighbour, a dry one's velocity), none of them was: numba left the rows'
+    reference counting in the loops, and LLVM would not speculate the loads (``docs/kernels.md``)."""
+    rec = face_asm[name]
+    assert rec, f"muscl.{name} was never compiled"
+    counts = [packed_double_ops(a) + packed_double_compares(a) for a in own_code(rec)]
+    assert all(n >= MIN_PACKED for n in counts), (
+        f"muscl.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")

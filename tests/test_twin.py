@@ -200,12 +200,15 @@ def test_second_order_step_equals_numpy_twin(seed, ny, nx, mode, tracer, strain)
 @given(st.integers(0, 2**31), st.integers(1, 8), st.integers(2, 11),
        st.sampled_from(["switching", "active", "passive", "isotropic"]))
 def test_the_split_steps_holds_pass_decides_as_face_hold_face_by_face(seed, ny, nx, mode):
-    """The holds that a split step's second sweep keeps are decided by a vector pass that leaves only the faces
-    with one side at rest (which need the face's flux) and the edges to the scalar path: on every face of a
-    random state (walls, open edges, dry, resting and moving cells) the hold is the one the scalar
-    ``solver.faces.face_hold`` decides, whatever the array held before."""
+    """The holds that a split step's second sweep keeps are decided by a vector pass over the faces between two
+    grid cells, the edges by the scalar path: on every face of a random state (walls, open edges, dry, resting
+    and moving cells) the hold is the one the scalar ``solver.faces.face_hold`` decides, whatever the array held
+    before.  The vector pass takes the mass flux of a face with one side at rest from ``hllc_select``, which is
+    ``hllc``'s up to rounding: a face whose ``hllc`` mass flux is within rounding of zero may go either way, and
+    is left out (it has to be rare)."""
     from solver.muscl import _face_hold
-    from solver.state import DIST, GX, GY
+    from solver.riemann import hllc
+    from solver.state import DIST, GX, GY, H
 
     setup, state, stepper, box = _second_order_with_coefficients(seed, ny, nx, mode)
     q = state.q
@@ -215,14 +218,34 @@ def test_the_split_steps_holds_pass_decides_as_face_hold_face_by_face(seed, ny, 
     stepper._holds(q, box, False)
     s, w = setup, setup.wall
     args = (q, stepper.vel, stepper.kg, state.lam, s.aux, s.tanphi, s.h_dry)
+    vel, kg, lam = stepper.vel, stepper.kg, state.lam
+
+    def rounds_to_zero(n, a, b):
+        """Whether the hllc mass flux between cells a and b (normal velocity component n) is within rounding
+        of zero, with a side at rest."""
+        un, ut = vel[n], vel[1 - n]
+        if (un[a] == 0.0 and ut[a] == 0.0) == (un[b] == 0.0 and ut[b] == 0.0):
+            return False
+        fh = hllc(q[H][a], un[a], ut[a], lam[a], kg[a], q[H][b], un[b], ut[b], lam[b], kg[b], s.h_dry)[0]
+        scale = max(q[H][a], q[H][b]) * (abs(un[a]) + abs(un[b]) + np.sqrt(max(kg[a], kg[b]) * max(q[H][a], q[H][b])))
+        return abs(fh) <= 1e-12 * scale
+
+    skipped = 0
     for j in range(ny):
         for f in range(nx + 1):
             inL, inR = f >= 1 and w[j, f - 1] == 0, f < nx and w[j, f] == 0
+            if inL and inR and rounds_to_zero(0, (j, f - 1), (j, f)):
+                skipped += 1
+                continue
             assert stepper.held_x[j, f] == _face_hold(*args, 0, GX, inL, j, f - 1, inR, j, f, s.fx[DIST, j, f])
     for f in range(ny + 1):
         for i in range(nx):
             inL, inR = f >= 1 and w[f - 1, i] == 0, f < ny and w[f, i] == 0
+            if inL and inR and rounds_to_zero(1, (f - 1, i), (f, i)):
+                skipped += 1
+                continue
             assert stepper.held_y[f, i] == _face_hold(*args, 1, GY, inL, f - 1, i, inR, f, i, s.fy[DIST, f, i])
+    assert skipped <= 0.1 * (ny * (nx + 1) + (ny + 1) * nx)
 
 
 @settings(max_examples=20, deadline=None)
