@@ -52,6 +52,7 @@ from .state import (CXX, CXY, CYY, DIST, FC, FH, FL, FN, FS, FT, FX, GX, GY, GZ,
                     ST_MOVING_VOL)
 
 _u = np.uint64      # an unsigned index: numba then tests no negative index, which blocks vectorisation
+_UNDECIDED = 255     # a hold that needs the face's flux (_rest_holds_row), decided by _vector_holds_row
 
 _JIT = dict(cache=True, error_model="numpy")
 
@@ -402,6 +403,32 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
 
 
 @njit(**_JIT)
+def _rest_holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, f0, m):
+    """The holds of faces ``f0 .. f0+m-1`` that need no flux (cells and arguments as :func:`_vector_faces_row`)
+    into ``Hr``: between two resting fluid cells :func:`solver.faces.rest_hold_of`, else ``NOT_HELD``, but a
+    face between two fluid cells with one side at rest, whose hold needs the flux, is marked ``_UNDECIDED``.
+    Returns how many are (:func:`_holds_row`)."""
+    n_one = 0
+    for ff in range(m):
+        iR = _u(f0 + ff)
+        iL = iR - _u(dl)
+        fluid = (PL[PWALL, iL] == 0.0) & (PR[PWALL, iR] == 0.0)
+        hL, uL, vL, kgL, lamL, gnL, gzL = PL[PH, iL], PL[un, iL], PL[ut, iL], PL[PKG, iL], PL[PLAM, iL], PL[gn, iL], \
+            PL[PGZ, iL]
+        hR, uR, vR, kgR, lamR, gnR, gzR = PR[PH, iR], PR[un, iR], PR[ut, iR], PR[PKG, iR], PR[PLAM, iR], PR[gn, iR], \
+            PR[PGZ, iR]
+        restL = (uL == 0.0) & (vL == 0.0)
+        restR = (uR == 0.0) & (vR == 0.0)
+        drive, resist = face_balance(hL, kgL, gnL, (1.0 - lamL) * tanphi * gzL,
+                                     hR, kgR, gnR, (1.0 - lamR) * tanphi * gzR, Dr[iR])
+        both = rest_hold_of(hL, hR, drive, resist)
+        one = fluid & (restL != restR)
+        Hr[iR] = np.uint8(_UNDECIDED if one else (both if fluid & restL & restR else NOT_HELD))
+        n_one += one
+    return n_one
+
+
+@njit(**_JIT)
 def _vector_holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, h_dry, f0, m):
     """The holds of faces ``f0 .. f0+m-1`` of a row of faces (cells and arguments as :func:`_vector_faces_row`)
     into ``Hr``, as the first-order row sweep decides them (:func:`solver.faces.select_hold`, in select form):
@@ -432,11 +459,26 @@ def _vector_holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, h_dry, f0, m):
         Hr[iR] = np.uint8(hold if inL & inR else NOT_HELD)
 
 
+@njit(**_JIT)
+def _holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, h_dry, f0, m):
+    """The holds of faces ``f0 .. f0+m-1`` of a row of faces (arguments as :func:`_vector_holds_row`), all in
+    vector passes: :func:`_rest_holds_row`, then :func:`_vector_holds_row` over the row where many faces have
+    one side at rest (a flow and its deposit side by side), or face by face over those few (a front)."""
+    n_one = _rest_holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, f0, m)
+    if 8 * n_one > m:
+        _vector_holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, h_dry, f0, m)
+    elif n_one > 0:
+        for ff in range(m):
+            f = f0 + ff
+            if Hr[f] == _UNDECIDED:
+                _vector_holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, h_dry, f, 1)
+
+
 @njit(parallel=True, **_JIT)
 def x_holds(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, j0, j1, i0, i1, held, P):
     """The holds of the x faces f = i0 .. i1 of rows j0 .. j1-1 as the first-order step decides them from ``q``
     (its coefficients and packed cells ``P`` in place), without their fluxes: those a split step's second sweep
-    keeps.  A vector pass (:func:`_vector_holds_row`) decides every face between two grid cells, the scalar
+    keeps.  The vector passes of :func:`_holds_row` decide every face between two grid cells, the scalar
     :func:`_face_hold` the grid's edges."""
     nx = q.shape[2]
     lo = max(i0, 1)
@@ -446,7 +488,7 @@ def x_holds(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, j0, j1, i0, i1, held,
         Pj = P[j]
         Hj = held[j]
         Dj = fx[DIST, j]
-        _vector_holds_row(Pj, Pj, 1, Hj, Dj, PU, PV, PGX, tanphi, h_dry, lo, m)
+        _holds_row(Pj, Pj, 1, Hj, Dj, PU, PV, PGX, tanphi, h_dry, lo, m)
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
             if f >= lo and f < lo + m:
@@ -466,7 +508,7 @@ def y_holds(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, j0, j1, i0, i1, held,
         Df = fy[DIST, f]
         vector = f >= 1 and f <= ny - 1
         if vector:
-            _vector_holds_row(P[f - 1], P[f], 0, Hf, Df, PV, PU, PGY, tanphi, h_dry, i0, i1 - i0)
+            _holds_row(P[f - 1], P[f], 0, Hf, Df, PV, PU, PGY, tanphi, h_dry, i0, i1 - i0)
             continue
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)

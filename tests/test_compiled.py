@@ -412,6 +412,15 @@ def test_detector_sees_scalar_code(kernel_asm, name):
 UPDATE_LOOPS = ("_balance_row", "_shear_row", "_contact_row", "_friction_row", "_any_too_fast", "_start_speed_row",
                 "_limit_row", "_row_stats")
 
+# The tail of the scripts below: each function of `solver.muscl` named on the command line, its module's assembly and
+# symbol per signature, into the script's `out`, printed as JSON.
+_DUMP_NAMED = textwrap.dedent('''
+    for name in sys.argv[1:]:
+        d = getattr(muscl, name)
+        out[name] = [(d.inspect_asm(s), d.overloads[s].fndesc.mangled_name) for s in d.signatures]
+    print(json.dumps(out))
+''')
+
 UPDATE_ASM_SCRIPT = textwrap.dedent('''
     import json, sys
     import numpy as np
@@ -432,11 +441,7 @@ UPDATE_ASM_SCRIPT = textwrap.dedent('''
     stepper._update(state.q, state.q, stepper.qs, 0.5, 1e-4, (0, 6, 0, 12), True)
     u = muscl.update
     out = {"update": [u.inspect_asm(s) for s in u.signatures]}
-    for name in sys.argv[1:]:
-        d = getattr(muscl, name)
-        out[name] = [(d.inspect_asm(s), d.overloads[s].fndesc.mangled_name) for s in d.signatures]
-    print(json.dumps(out))
-''')
+''') + _DUMP_NAMED
 
 
 @pytest.fixture(scope="module")
@@ -470,12 +475,12 @@ def test_second_order_update_loop_is_vectorised(update_asm, name):
 
 
 # The vector passes of the second-order faces, holds and coefficients (`solver.muscl`): each cell's face states, the
-# faces in select form, the holds decided without a flux, and switching k.  Their callers (`x_fluxes`, `y_fluxes`,
+# faces in select form, the holds that need no flux and those that do, and switching k.  Their callers (`x_fluxes`, `y_fluxes`,
 # `x_holds`, `y_holds`, `cell_coefficients`) take minutes to compile, the scalar face pass above all, so the script
 # compiles the loops alone, called with a stepper's own arrays (the types the callers pass), and checks their own
 # compile: the code a process that compiles the kernels runs.  Their copies in the callers' modules are optimised
 # again there and were vectorised when checked by hand (docs/kernels.md).
-FACE_LOOPS = ("_cell_states_row", "_vector_faces_row", "_vector_holds_row", "_k_row")
+FACE_LOOPS = ("_cell_states_row", "_vector_faces_row", "_rest_holds_row", "_vector_holds_row", "_k_row")
 
 FACE_ASM_SCRIPT = textwrap.dedent('''
     import json, sys
@@ -498,16 +503,13 @@ FACE_ASM_SCRIPT = textwrap.dedent('''
                             setup.tanphi, setup.h_dry, True, 2, 9)
     muscl._vector_faces_row(P[j - 1], P[j], 0, p.G[j], p.held_y[j], setup.fy[LEN, j], setup.fy[DIST, j], PV, PU,
                             PGY, setup.tanphi, setup.h_dry, False, 0, 12)
+    muscl._rest_holds_row(P[j], P[j], 1, p.held_x[j], setup.fx[DIST, j], PU, PV, PGX, setup.tanphi, 1, 11)
     muscl._vector_holds_row(P[j], P[j], 1, p.held_x[j], setup.fx[DIST, j], PU, PV, PGX, setup.tanphi, setup.h_dry, 1,
                             11)
     muscl._k_row(P[j], P[j - 1], P[j + 1], state.kap[j], p.kg[j], setup.h_dry, setup.k_act, setup.k_pass, 1.0,
                  setup.k_strain, 1e-4, 1, 10, 1, 1)
     out = {}
-    for name in sys.argv[1:]:
-        d = getattr(muscl, name)
-        out[name] = [(d.inspect_asm(s), d.overloads[s].fndesc.mangled_name) for s in d.signatures]
-    print(json.dumps(out))
-''')
+''') + _DUMP_NAMED
 
 
 @pytest.fixture(scope="module")
