@@ -454,11 +454,12 @@ def update_asm(tmp_path_factory):
 def test_second_order_update_loop_is_vectorised(update_asm, name):
     """Each loop of the second-order update is packed double arithmetic or compares (the contacts are selects
     only) in its own compile and in its copy in ``update``'s module.  Written as one loop with branches, the
-    update was scalar and cost a split step 3-4x the first-order update's time per cell (``docs/kernels.md``).  While it was split into these loops they lost
-    their vector code when a helper taking the rows was inlined into them (numba left the rows' reference
-    counting in the loop), when the balance loop also stored the tracer into the new state, when the neighbours
-    were read at indices chosen by a select (LLVM cannot bound them), and when the friction's loads sat under
-    the run's switches (LLVM's cost model then kept the loop scalar)."""
+    update was scalar and cost a split step 3-4x the first-order update's time per cell (``docs/kernels.md``).
+    While it was split into these loops they lost their vector code when a helper taking the rows was inlined
+    into them (numba left the rows' reference counting in the loop), when the balance loop also stored the
+    tracer into the new state, when the neighbours were read at indices chosen by a select (LLVM cannot bound
+    them), and when the friction's loads sat under the run's switches (LLVM's cost model then kept the loop
+    scalar)."""
     rec = update_asm[name]
     assert rec, f"muscl.{name} was never compiled by the update"
 
@@ -475,11 +476,11 @@ def test_second_order_update_loop_is_vectorised(update_asm, name):
 
 
 # The vector passes of the second-order faces, holds and coefficients (`solver.muscl`): each cell's face states, the
-# faces in select form, the holds that need no flux and those that do, and switching k.  Their callers (`x_fluxes`, `y_fluxes`,
-# `x_holds`, `y_holds`, `cell_coefficients`) take minutes to compile, the scalar face pass above all, so the script
-# compiles the loops alone, called with a stepper's own arrays (the types the callers pass), and checks their own
-# compile: the code a process that compiles the kernels runs.  Their copies in the callers' modules are optimised
-# again there and were vectorised when checked by hand (docs/kernels.md).
+# faces in select form, the holds that need no flux and those that do, and switching k.  Their callers (`x_fluxes`,
+# `y_fluxes`, `x_holds`, `y_holds`, `cell_coefficients`) take minutes to compile, the scalar face pass above all, so
+# the script compiles the loops alone, called with a stepper's own arrays (the types the callers pass), and checks
+# their own compile: the code a process that compiles the kernels runs.  Their copies in the callers' modules are
+# optimised again there; they were vectorised when checked by hand at 6598ad0 (docs/kernels.md).
 FACE_LOOPS = ("_cell_states_row", "_vector_faces_row", "_rest_holds_row", "_vector_holds_row", "_k_row")
 
 FACE_ASM_SCRIPT = textwrap.dedent('''
