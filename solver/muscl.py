@@ -8,10 +8,10 @@ One stage of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3) is
 2. :func:`x_fluxes`, :func:`y_fluxes` - on every face of the active box, the flux of
    :func:`solver.faces.face_flux` with minmod-limited face states: the static Coulomb hold, HLLC, reflective walls
    and outflow-only edges; each returns per row the largest ``|S| L / A`` that sets the time step.  A row of faces
-   runs in two passes, as the first-order row sweep does: a vector pass in select form (:func:`_vector_face`,
-   reading one array, the packed cells ``P``, into which :func:`_cell_states` first writes every cell's face
+   runs in two passes, as the first-order row sweep does: a vector pass in select form (:func:`_vector_faces_row`,
+   reading one array, the packed cells ``P``, into which :func:`_cell_states_row` first writes every cell's face
    states, each cell reconstructed once for both its faces) over the faces with two grid cells on either side, and
-   ``face_flux`` itself over what that pass leaves (walls, edges, held faces).  Which faces are held is decided
+   ``face_flux`` itself over what that pass leaves (walls, edges, faces held with one side moving).  Which faces are held is decided
    once per step, from the state at its start (``held``), and reused by the second stage, so an intermediate
    stage cannot unlock a deposit that the step began with at rest;
 3. :func:`update` - the conservative update ``U -= dt/A sum(L F)`` followed, in the last stage, by the sources of
@@ -311,9 +311,10 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
              held, F, rowmax, half_dt, P):
     """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f); ``half_dt``
     as :func:`_face` (0: MUSCL).  Second order (``half_dt >= 0``) runs in two passes a row: a vector pass
-    (:func:`_vector_face`, reading the packed rows ``P``) over the faces with two grid cells on either side, after
-    a pass that reconstructs each of their cells once (:func:`_cell_states`), then :func:`_face` over the faces it
-    left (walls, edges, held faces) and the rest; first order is the scalar pass alone."""
+    (:func:`_vector_faces_row`, reading the packed rows ``P``) over the faces with two grid cells on either side,
+    after a pass that reconstructs each of their cells once (:func:`_cell_states_row`), then :func:`_face` over the
+    faces it left (walls, edges, faces held with one side moving) and the rest; first order is the scalar pass
+    alone."""
     nx = q.shape[2]
     vector = half_dt >= 0.0
     lo = max(i0, 2)
@@ -713,7 +714,7 @@ def _start_speed_row(O, Pj, h0H, h0U, h0V, h_dry, c_fac, i0, m):
 def _any_too_fast(O, Pj, dt, i0, m):
     """Whether any cell ``i0 .. i0+m-1`` of the state in ``O`` is faster than its own dry-front speed plus
     ``|g_bed| dt``.  None is in most rows, and then the speed limit, whose bound is at least that, leaves every
-    momentum of the row unchanged: :func:`update` stores the row without it (:func:`_store_row`)."""
+    momentum of the row unchanged: :func:`update` skips it there."""
     fast = False
     for ii in range(m):
         i = _u(i0 + ii)
@@ -791,11 +792,11 @@ def update(q0, qs, qn, q_start, a, dt, F, G, aux, fx, fy, lam, kap, kg, P, tanph
     Each row runs in loops over its cells in the order of the fractional steps, as the first-order row sweep's
     update does: the flux balance and gravity (:func:`_balance_row`), transverse shear (:func:`_shear_row`, only
     where the scene has it), the contacts (:func:`_contact_row`), friction and drag (:func:`_friction_row`, where
-    anything resists), all in the stages with sources, then the speed limit (:func:`_limit_row`, in a row with a
-    cell faster than its own dry-front speed, :func:`_any_too_fast`; else the plain store, :func:`_store_row`),
+    anything resists), all in the stages with sources, then the speed limit (:func:`_limit_row`, only in a row
+    with a cell faster than its own dry-front speed, :func:`_any_too_fast`) and the store (:func:`_store_row`),
     each reading what the one before left in a scratch of six rows; then the row's statistics
     (:func:`_row_stats`).  The loops over the interior of a row read their neighbours at fixed offsets, and the
-    grid's first and last columns run as parts of their own (:func:`_row_parts`).  Each loop but the plain store
+    grid's first and last columns run as parts of their own (:func:`_row_parts`).  Each loop but the store
     vectorises (``tests/test_compiled.py``).  The friction and the speed limit are computed for every cell they
     run over, and where nothing resists, or a cell is no faster than its own dry-front speed, they return its
     momentum bit for bit, so the results are those of the one branchy, scalar loop this replaces; with the

@@ -407,8 +407,8 @@ def test_detector_sees_scalar_code(kernel_asm, name):
 
 # The loops of the second-order update (`solver.muscl.update`, every stage of both second-order steps): the flux
 # balance, transverse shear, the contacts and friction, the test for a cell too fast, the start's dry-front speeds,
-# the speed limit, and the statistics.  The plain store of a row that needs no speed limit (`_store_row`) is left out:
-# selects and moves only, which LLVM's cost model keeps scalar.
+# the speed limit, and the statistics.  The store of a row into the new state (`_store_row`) is left out: selects and
+# moves only, which LLVM's cost model keeps scalar.
 UPDATE_LOOPS = ("_balance_row", "_shear_row", "_contact_row", "_friction_row", "_any_too_fast", "_start_speed_row",
                 "_limit_row", "_row_stats")
 
