@@ -277,6 +277,11 @@ def packed_double_compares(asm: str) -> int:
     return len(_PACKED_COMPARE.findall(asm))
 
 
+def packed_arithmetic_or_compares(asm: str) -> int:
+    """Packed double arithmetic and compares: a loop of selects only (the update's contacts) has no arithmetic."""
+    return packed_double_ops(asm) + packed_double_compares(asm)
+
+
 def vectorised(asm: str) -> bool:
     return packed_double_ops(asm) >= MIN_PACKED
 
@@ -463,14 +468,11 @@ def test_second_order_update_loop_is_vectorised(update_asm, name):
     rec = update_asm[name]
     assert rec, f"muscl.{name} was never compiled by the update"
 
-    def packed(asm):
-        return packed_double_ops(asm) + packed_double_compares(asm)
-
-    counts = [packed(a) for a in own_code(rec)]
+    counts = [packed_arithmetic_or_compares(a) for a in own_code(rec)]
     assert all(n >= MIN_PACKED for n in counts), (
         f"muscl.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")
     in_update = function_bodies("".join(update_asm["update"]))
-    copies = [packed(in_update.get(symbol, "")) for _, symbol in rec]
+    copies = [packed_arithmetic_or_compares(in_update.get(symbol, "")) for _, symbol in rec]
     assert all(n >= MIN_PACKED for n in copies), (
         f"muscl.{name}'s copy in update's module is not vectorised: {copies} packed instructions")
 
@@ -527,6 +529,6 @@ def test_second_order_face_loop_is_vectorised(face_asm, name):
     reference counting in the loops, and LLVM would not speculate the loads (``docs/kernels.md``)."""
     rec = face_asm[name]
     assert rec, f"muscl.{name} was never compiled"
-    counts = [packed_double_ops(a) + packed_double_compares(a) for a in own_code(rec)]
+    counts = [packed_arithmetic_or_compares(a) for a in own_code(rec)]
     assert all(n >= MIN_PACKED for n in counts), (
         f"muscl.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")
