@@ -255,6 +255,30 @@ def _cell_states_row(PW, Pc, PE, dw, de, un, ut, width, half_dt, c0, m):
         Pc[PHI_T, i] = hi_t
 
 
+@njit(inline="always", **_JIT)
+def _hllc_of(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
+    """:func:`solver.riemann.hllc_select` between two states, each side's ``c``, ``P`` and ``1/h`` formed from its
+    depth (0 and 1 where the side is dry).  Scalars only: a helper inlined by numba that takes the rows keeps the
+    loop that calls it scalar (``docs/kernels.md``)."""
+    hwL = hL if hL > h_dry else 0.0
+    hwR = hR if hR > h_dry else 0.0
+    return hllc_select(
+        hL, unL, utL, lamL, kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL, 1.0 / (hwL if hwL > 0.0 else 1.0),
+        hR, unR, utR, lamR, kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR, 1.0 / (hwR if hwR > 0.0 else 1.0),
+        h_dry)
+
+
+@njit(inline="always", **_JIT)
+def _rest_balance(hL, unL, utL, kgL, lamL, gnL, gzL, hR, unR, utR, kgR, lamR, gnR, gzR, tanphi, dist):
+    """``(rest_L, rest_R, drive, resist)`` of a face: whether each cell is at rest, and the column balance of
+    :func:`solver.riemann.face_balance` with each side's basal friction ``(1 - lambda) tan(phi) g_z``."""
+    restL = (unL == 0.0) & (utL == 0.0)
+    restR = (unR == 0.0) & (utR == 0.0)
+    drive, resist = face_balance(hL, kgL, gnL, (1.0 - lamL) * tanphi * gzL,
+                                 hR, kgR, gnR, (1.0 - lamR) * tanphi * gzR, dist)
+    return restL, restR, drive, resist
+
+
 @njit(**_JIT)
 def _vector_faces_row(PL, PR, dl, Y, Hr, Lr, Dr, un, ut, gn, tanphi, h_dry, decide, f0, m):
     """The fluxes through faces ``f0 .. f0+m-1`` of a row of faces, in select form, the vector pass of
@@ -280,16 +304,9 @@ def _vector_faces_row(PL, PR, dl, Y, Hr, Lr, Dr, un, ut, gn, tanphi, h_dry, deci
         gnL, gzL, iaL = PL[gn, iL], PL[PGZ, iL], PL[PINVA, iL]
         gnR, gzR, iaR = PR[gn, iR], PR[PGZ, iR], PR[PINVA, iR]
         length, dist, was_held = Lr[iR], Dr[iR], Hr[iR]
-        hwL = hLf if hLf > h_dry else 0.0
-        hwR = hRf if hRf > h_dry else 0.0
-        fh, fn, ft, fl, spd = hllc_select(
-            hLf, uLf, vLf, lamL, kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL, 1.0 / (hwL if hwL > 0.0 else 1.0),
-            hRf, uRf, vRf, lamR, kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR, 1.0 / (hwR if hwR > 0.0 else 1.0),
-            h_dry)
-        restL = (unL == 0.0) & (utL == 0.0)
-        restR = (unR == 0.0) & (utR == 0.0)
-        drive, resist = face_balance(hL, kgL, gnL, (1.0 - lamL) * tanphi * gzL,
-                                     hR, kgR, gnR, (1.0 - lamR) * tanphi * gzR, dist)
+        fh, fn, ft, fl, spd = _hllc_of(hLf, uLf, vLf, lamL, kgL, hRf, uRf, vRf, lamR, kgR, h_dry)
+        restL, restR, drive, resist = _rest_balance(hL, unL, utL, kgL, lamL, gnL, gzL,
+                                                    hR, unR, utR, kgR, lamR, gnR, gzR, tanphi, dist)
         decided = select_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
         hold = decided if decide else np.int64(was_held)
         # held between two resting cells: solver.faces.held_flux of the cells' own states (no mass, their mean
@@ -418,10 +435,8 @@ def _rest_holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, f0, m):
             PL[PGZ, iL]
         hR, uR, vR, kgR, lamR, gnR, gzR = PR[PH, iR], PR[un, iR], PR[ut, iR], PR[PKG, iR], PR[PLAM, iR], PR[gn, iR], \
             PR[PGZ, iR]
-        restL = (uL == 0.0) & (vL == 0.0)
-        restR = (uR == 0.0) & (vR == 0.0)
-        drive, resist = face_balance(hL, kgL, gnL, (1.0 - lamL) * tanphi * gzL,
-                                     hR, kgR, gnR, (1.0 - lamR) * tanphi * gzR, Dr[iR])
+        restL, restR, drive, resist = _rest_balance(hL, uL, vL, kgL, lamL, gnL, gzL,
+                                                    hR, uR, vR, kgR, lamR, gnR, gzR, tanphi, Dr[iR])
         both = rest_hold_of(hL, hR, drive, resist)
         one = fluid & (restL != restR)
         Hr[iR] = np.uint8(_UNDECIDED if one else (both if fluid & restL & restR else NOT_HELD))
@@ -446,16 +461,9 @@ def _vector_holds_row(PL, PR, dl, Hr, Dr, un, ut, gn, tanphi, h_dry, f0, m):
             PL[PGZ, iL]
         hR, uR, vR, kgR, lamR, gnR, gzR = PR[PH, iR], PR[un, iR], PR[ut, iR], PR[PKG, iR], PR[PLAM, iR], PR[gn, iR], \
             PR[PGZ, iR]
-        hwL = hL if hL > h_dry else 0.0
-        hwR = hR if hR > h_dry else 0.0
-        fh = hllc_select(
-            hL, uL, vL, lamL, kgL, math.sqrt(kgL * hwL), 0.5 * kgL * hwL * hwL, 1.0 / (hwL if hwL > 0.0 else 1.0),
-            hR, uR, vR, lamR, kgR, math.sqrt(kgR * hwR), 0.5 * kgR * hwR * hwR, 1.0 / (hwR if hwR > 0.0 else 1.0),
-            h_dry)[0]
-        restL = (uL == 0.0) & (vL == 0.0)
-        restR = (uR == 0.0) & (vR == 0.0)
-        drive, resist = face_balance(hL, kgL, gnL, (1.0 - lamL) * tanphi * gzL,
-                                     hR, kgR, gnR, (1.0 - lamR) * tanphi * gzR, Dr[iR])
+        fh = _hllc_of(hL, uL, vL, lamL, kgL, hR, uR, vR, lamR, kgR, h_dry)[0]
+        restL, restR, drive, resist = _rest_balance(hL, uL, vL, kgL, lamL, gnL, gzL,
+                                                    hR, uR, vR, kgR, lamR, gnR, gzR, tanphi, Dr[iR])
         hold = select_hold(restL, restR, hL, uL, hR, uR, fh, drive, resist, h_dry)
         Hr[iR] = np.uint8(hold if inL & inR else NOT_HELD)
 
