@@ -218,6 +218,33 @@ def held_flux(kind, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry):
 
 
 @njit(inline="always", cache=True, error_model="numpy")
+def fluid_face_flux(hL, unL, utL, lamL, kgL, gnL, fricL, hR, unR, utR, lamR, kgR, gnR, fricR,
+                    hLf, uLf, vLf, hRf, uRf, vRf, dist, reuse_held, was_held, h_dry):
+    """:func:`face_flux` between two fluid cells, given the states at the face (``hLf, uLf, vLf`` of the left
+    cell, ``hRf, uRf, vRf`` of the right one): the MUSCL states at second order, the cells' own at first order.
+    The hold and the held flux read the cells' own states.  Returns as :func:`face_flux`."""
+    restL = unL == 0.0 and utL == 0.0
+    restR = unR == 0.0 and utR == 0.0
+    if reuse_held:
+        hold = was_held
+    elif restL and restR:
+        hold = rest_hold(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
+    else:
+        hold = NOT_HELD
+    if hold != NOT_HELD:
+        fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
+        return fh, fn, ft, fl, 1.0 if is_contact(hold, hL, hR, h_dry) else 0.0, s, hold
+    fh, fn, ft, fl, s = hllc(hLf, uLf, vLf, lamL, kgL, hRf, uRf, vRf, lamR, kgR, h_dry)
+    if not reuse_held and restL != restR:
+        drive, resist = face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
+        hold = one_side_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
+        if hold != NOT_HELD:
+            fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
+            return fh, fn, ft, fl, 1.0, s, hold
+    return fh, fn, ft, fl, 0.0, s, NOT_HELD
+
+
+@njit(inline="always", cache=True, error_model="numpy")
 def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
               inR, hR, unR, utR, lamR, kgR, gnR, fricR, hRR, uRR, vRR,
               dist, open_lo, open_hi, second, reuse_held, was_held, h_dry, nu):
@@ -241,30 +268,12 @@ def face_flux(inL, hL, unL, utL, lamL, kgL, gnL, fricL, hLL, uLL, vLL,
     one of ``NOT_HELD``, ``HELD_*``.
     """
     if inL and inR:
-        restL = unL == 0.0 and utL == 0.0
-        restR = unR == 0.0 and utR == 0.0
-        if reuse_held:
-            hold = was_held
-        elif restL and restR:
-            hold = rest_hold(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
-        else:
-            hold = NOT_HELD
-        if hold != NOT_HELD:
-            fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
-            return fh, fn, ft, fl, 1.0 if is_contact(hold, hL, hR, h_dry) else 0.0, s, hold
+        hLf, uLf, vLf, hRf, uRf, vRf = hL, unL, utL, hR, unR, utR
         if second:
             hLf, uLf, vLf, hRf, uRf, vRf = face_states(hLL, uLL, vLL, hL, unL, utL, kgL,
                                                        hR, unR, utR, kgR, hRR, uRR, vRR, nu[0], nu[1])
-            fh, fn, ft, fl, s = hllc(hLf, uLf, vLf, lamL, kgL, hRf, uRf, vRf, lamR, kgR, h_dry)
-        else:
-            fh, fn, ft, fl, s = hllc(hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
-        if not reuse_held and restL != restR:
-            drive, resist = face_balance(hL, kgL, gnL, fricL, hR, kgR, gnR, fricR, dist)
-            hold = one_side_hold(restL, restR, hL, unL, hR, unR, fh, drive, resist, h_dry)
-            if hold != NOT_HELD:
-                fh, fn, ft, fl, s = held_flux(hold, hL, unL, utL, lamL, kgL, hR, unR, utR, lamR, kgR, h_dry)
-                return fh, fn, ft, fl, 1.0, s, hold
-        return fh, fn, ft, fl, 0.0, s, NOT_HELD
+        return fluid_face_flux(hL, unL, utL, lamL, kgL, gnL, fricL, hR, unR, utR, lamR, kgR, gnR, fricR,
+                               hLf, uLf, vLf, hRf, uRf, vRf, dist, reuse_held, was_held, h_dry)
     # an open edge is never closed: what moves towards it leaves.  A wall carries no mass: the mirror state's
     # mass flux is zero only to round-off (HLLC's star depth of two equal states), and what crossed a wall would be
     # lost, the wall keeping its state

@@ -11,9 +11,10 @@ One stage of the fractional-step scheme (Denlinger & Iverson 2001, sec. 2.3) is
    runs in two passes, as the first-order row sweep does: a vector pass in select form (:func:`_vector_faces_row`,
    reading one array, the packed cells ``P``, into which :func:`_cell_states_row` first writes every cell's face
    states, each cell reconstructed once for both its faces) over the faces with two grid cells on either side, and
-   ``face_flux`` itself over what that pass leaves (walls, edges, faces held with one side moving).  Which faces are held is decided
-   once per step, from the state at its start (``held``), and reused by the second stage, so an intermediate
-   stage cannot unlock a deposit that the step began with at rest;
+   ``face_flux`` itself over what that pass leaves (walls, edges, and faces held with one side moving, whose flux
+   :func:`solver.faces.fluid_face_flux` takes from the packed cells and their stored states).  Which faces are
+   held is decided once per step, from the state at its start (``held``), and reused by the second stage, so an
+   intermediate stage cannot unlock a deposit that the step began with at rest;
 3. :func:`update` - the conservative update ``U -= dt/A sum(L F)`` followed, in the last stage, by the sources of
    :mod:`solver.sources` (gravity along the bed, then transverse shear, basal Coulomb friction with the
    centripetal load and pore-fluid viscosity as one impulse that stops the flow and never reverses it).
@@ -38,8 +39,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .faces import (cell_face_states, face_flux, face_hold, held_speed, is_contact, mean_pressure, rest_hold_of,
-                    select_hold)
+from .faces import (cell_face_states, face_flux, face_hold, fluid_face_flux, held_speed, is_contact, mean_pressure,
+                    rest_hold_of, select_hold)
 from .riemann import face_balance, hllc_select
 from .sources import (basal_coulomb, centripetal_load, dead_band, effective_normal_stress, flux_difference,
                       gravity_along_bed, lateral_stress_k, mobilised_k, normal_momentum_difference,
@@ -216,6 +217,24 @@ def _face(q, vel, kg, lam, aux, tanphi, h_dry, n, g, inL, jL, iL, inR, jR, iR, o
 
 
 @njit(inline="always", **_JIT)
+def _fluid_face(PL, PR, iL, iR, un, ut, gn, length, dist, tanphi, h_dry, reuse_held, was_held):
+    """:func:`_face` between two fluid cells in the vector pass's range (cell ``iL`` of the packed row ``PL``, cell
+    ``iR`` of ``PR``, as :func:`_vector_faces_row`), from the packed cells and the MUSCL states that
+    :func:`_cell_states_row` stored, which are :func:`_face`'s own: the same flux without reading the grid's
+    arrays again or reconstructing the two cells (a face held with one side moving, which the vector pass
+    leaves)."""
+    hL, unL, utL, lamL, kgL = PL[PH, iL], PL[un, iL], PL[ut, iL], PL[PLAM, iL], PL[PKG, iL]
+    hR, unR, utR, lamR, kgR = PR[PH, iR], PR[un, iR], PR[ut, iR], PR[PLAM, iR], PR[PKG, iR]
+    fh, fn, ft, fl, fc, s, hold = fluid_face_flux(
+        hL, unL, utL, lamL, kgL, PL[gn, iL], (1.0 - lamL) * tanphi * PL[PGZ, iL],
+        hR, unR, utR, lamR, kgR, PR[gn, iR], (1.0 - lamR) * tanphi * PR[PGZ, iR],
+        PL[PHI_H, iL], PL[PHI_N, iL], PL[PHI_T, iL], PR[PLO_H, iR], PR[PLO_N, iR], PR[PLO_T, iR],
+        dist, reuse_held, was_held, h_dry)
+    w = max(PL[PINVA, iL], PR[PINVA, iR]) * length
+    return fh, fn, ft, fl, fc, s * w, hold
+
+
+@njit(inline="always", **_JIT)
 def _put(Y, k, fh, fn, ft, fl, fc):
     """The flux components of face k into one row of faces ``Y[component, face]``."""
     Y[FH, k] = fh
@@ -329,9 +348,10 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
     """Fluxes through x faces f = i0 .. i1 of rows j0 .. j1-1 (face f lies between cells f-1 and f); ``half_dt``
     as :func:`_face` (0: MUSCL).  Second order (``half_dt >= 0``) runs in two passes a row: a vector pass
     (:func:`_vector_faces_row`, reading the packed rows ``P``) over the faces with two grid cells on either side,
-    after a pass that reconstructs each of their cells once (:func:`_cell_states_row`), then :func:`_face` over the
-    faces it left (walls, edges, faces held with one side moving) and the rest; first order is the scalar pass
-    alone."""
+    after a pass that reconstructs each of their cells once (:func:`_cell_states_row`), then a scalar pass over the
+    faces it left: :func:`_fluid_face` over those between two fluid cells (held with one side moving), which reads
+    the packed rows too, and :func:`_face` over walls and the faces outside the vector pass's range; first order is
+    :func:`_face` alone."""
     nx = q.shape[2]
     vector = half_dt >= 0.0
     lo = max(i0, 2)
@@ -350,9 +370,17 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
         smax = 0.0
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
-            if f >= lo and f < lo + m and Fj[FX, f] == 0.0:
-                smax = max(smax, Fj[FS, f])
-                continue
+            if f >= lo and f < lo + m:
+                if Fj[FX, f] == 0.0:
+                    smax = max(smax, Fj[FS, f])
+                    continue
+                if Pj[PWALL, f - 1] == 0.0 and Pj[PWALL, f] == 0.0:
+                    fh, fn, ft, fl, fc, sw, hold = _fluid_face(Pj, Pj, f - 1, f, PU, PV, PGX, Lj[f], Dj[f], tanphi,
+                                                               h_dry, reuse_held, np.int64(Hj[f]))
+                    Hj[f] = hold
+                    _put(Fj, f, fh, fn, ft, fl, fc)
+                    smax = max(smax, sw)
+                    continue
             iL = f - 1
             iR = f
             inL = iL >= 0 and wall[j, iL] == 0
@@ -394,15 +422,25 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
         jR = f
         Gf = G[f]
         vector = half_dt >= 0.0 and f >= 2 and f <= ny - 2
+        PL = P[max(f - 1, 0)]       # the rows on either side (clamped at the grid's edges, where no vector pass runs)
+        PR = P[min(f, ny - 1)]
         if vector:
-            _vector_faces_row(P[f - 1], P[f], 0, Gf, held[f], fy[LEN, f], fy[DIST, f], PV, PU, PGY, tanphi, h_dry,
+            _vector_faces_row(PL, PR, 0, Gf, held[f], fy[LEN, f], fy[DIST, f], PV, PU, PGY, tanphi, h_dry,
                               not reuse_held, i0, i1 - i0)
         smax = 0.0
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
-            if vector and Gf[FX, i] == 0.0:
-                smax = max(smax, Gf[FS, i])
-                continue
+            if vector:
+                if Gf[FX, i] == 0.0:
+                    smax = max(smax, Gf[FS, i])
+                    continue
+                if PL[PWALL, i] == 0.0 and PR[PWALL, i] == 0.0:
+                    fh, fn, ft, fl, fc, sw, hold = _fluid_face(PL, PR, i, i, PV, PU, PGY, fy[LEN, f, i], fy[DIST, f, i],
+                                                               tanphi, h_dry, reuse_held, np.int64(held[f, i]))
+                    held[f, i] = hold
+                    _put(Gf, i, fh, fn, ft, fl, fc)
+                    smax = max(smax, sw)
+                    continue
             inL = jL >= 0 and wall[jL, i] == 0
             inR = jR < ny and wall[jR, i] == 0
             if not inL and not inR:
