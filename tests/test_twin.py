@@ -245,8 +245,8 @@ def test_the_split_steps_holds_pass_decides_as_face_hold_face_by_face(seed, ny, 
                 skipped += 1
                 continue
             assert stepper.held_y[f, i] == _face_hold(*args, 1, GY, inL, f - 1, i, inR, f, i, s.fy[DIST, f, i])
-    # 3 % of the x faces between fluid cells in 300 random cases, 6 % of a case's faces at most, none decided
-    # otherwise than by face_hold
+    # counted as here over 1500 random cases of this generator: 1.5 % of the faces on average, 8.5 % at the 99th
+    # percentile, 17 % at most (2 of the 12 faces of a 2 x 2 grid); 7 cases left out more than a tenth, all small
     assert skipped <= 0.25 * (ny * (nx + 1) + (ny + 1) * nx)
 
 
