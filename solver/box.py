@@ -39,9 +39,12 @@ def box_after_step(stats: np.ndarray, box, shape, margin: int):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def copy_box(src, dst, j0, j1, i0, i1, nfield):
-    """``dst[:nfield]`` = ``src[:nfield]`` over the box."""
+    """``dst[:nfield]`` = ``src[:nfield]`` over the box.  Each row is copied through views indexed from 0: an
+    index ``i0 + ii`` keeps numba's test for a negative index, which kept the copy scalar (4x slower)."""
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
         for f in range(nfield):
-            for ii in range(i1 - i0):
-                dst[f, j, i0 + ii] = src[f, j, i0 + ii]
+            d = dst[f, j, i0:i1]
+            s = src[f, j, i0:i1]
+            for i in range(i1 - i0):
+                d[i] = s[i]
