@@ -181,13 +181,12 @@ def set_uniform(q, lam, value, j0, j1, i0, i1):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def record_rest(q, lam, was_moving, lam_at_rest, h_dry, j0, j1, i0, i1):
-    """λ of each wet cell at the step it came to rest (moving before, at rest now).  Selects over row views indexed
-    from 0, so that the loop vectorises."""
+    """λ of each wet cell at the step it came to rest (moving before, at rest now)."""
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
-        h, mx, my = q[H, j, i0:i1], q[HU, j, i0:i1], q[HV, j, i0:i1]
-        lm, wm, lr = lam[j, i0:i1], was_moving[j, i0:i1], lam_at_rest[j, i0:i1]
-        for i in range(i1 - i0):
-            moving = (h[i] > h_dry) & ((mx[i] != 0.0) | (my[i] != 0.0))
-            lr[i] = lm[i] if (wm[i] != 0) & (not moving) else lr[i]
-            wm[i] = np.uint8(1) if moving else np.uint8(0)
+        for ii in range(i1 - i0):
+            i = np.int64(i0 + ii)
+            moving = q[H, j, i] > h_dry and (q[HU, j, i] != 0.0 or q[HV, j, i] != 0.0)
+            if was_moving[j, i] != 0 and not moving:
+                lam_at_rest[j, i] = lam[j, i]
+            was_moving[j, i] = 1 if moving else 0
