@@ -21,29 +21,29 @@ from .state import H, HU, HV
 @njit(parallel=True, cache=True, error_model="numpy")
 def track(q, h_speed, t, arrival_depth, j0, j1, i0, i1, max_h, max_speed, arrival):
     """Running maxima of depth and of speed where deeper than ``h_speed``, and first arrival time of depth above
-    ``arrival_depth``.  Branches, not selects: a select form that stores into every cell of the box vectorises
-    and ran 6x faster on random data, but 3-4x slower in the first run of a process on the USGS flume, where most
-    of the box is dry (``docs/kernels.md``)."""
+    ``arrival_depth``.  Selects over row views indexed from 0, so that the loop vectorises: the speed is computed
+    in every cell and kept only where deeper than ``h_speed`` (in a dry cell it is not finite), and every cell of
+    the box is stored, which is why :class:`Maxima` allocates its speeds with their pages written
+    (``docs/kernels.md``)."""
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
-        for ii in range(i1 - i0):
-            i = np.int64(i0 + ii)
-            h = q[H, j, i]
-            if h > max_h[j, i]:
-                max_h[j, i] = h
-            if h > h_speed:
-                s = math.sqrt(q[HU, j, i] ** 2 + q[HV, j, i] ** 2) / h
-                if s > max_speed[j, i]:
-                    max_speed[j, i] = s
-            if h > arrival_depth and math.isnan(arrival[j, i]):
-                arrival[j, i] = t
+        h, mx, my = q[H, j, i0:i1], q[HU, j, i0:i1], q[HV, j, i0:i1]
+        mh, ms, at = max_h[j, i0:i1], max_speed[j, i0:i1], arrival[j, i0:i1]
+        for i in range(i1 - i0):
+            hi = h[i]
+            mh[i] = hi if hi > mh[i] else mh[i]
+            s = math.sqrt(mx[i] ** 2 + my[i] ** 2) / hi
+            ms[i] = s if (hi > h_speed) & (s > ms[i]) else ms[i]
+            at[i] = t if (hi > arrival_depth) & math.isnan(at[i]) else at[i]
 
 
 class Maxima:
     def __init__(self, q: np.ndarray, h_speed: float, arrival_depth: float):
         self.h_speed, self.arrival_depth = h_speed, arrival_depth
         self.max_depth = q[H].copy()
-        self.max_speed = np.zeros(q.shape[1:])
+        # np.full, not np.zeros: zeros come as pages never written, and storing into those every step made
+        # track 3-4x slower in a process's first run (the later runs reuse written memory)
+        self.max_speed = np.full(q.shape[1:], 0.0)
         self.arrival_time = np.where(q[H] > arrival_depth, 0.0, np.nan)
 
     def record(self, q: np.ndarray, t: float, box) -> None:
