@@ -370,32 +370,29 @@ def x_fluxes(q, vel, kg, lam, aux, fx, wall, tanphi, h_dry, open_lo, open_hi, re
         smax = 0.0
         for ff in range(i1 + 1 - i0):
             f = np.int64(i0 + ff)
-            if f >= lo and f < lo + m:
-                if Fj[FX, f] == 0.0:
-                    smax = max(smax, Fj[FS, f])
-                    continue
-                if Pj[PWALL, f - 1] == 0.0 and Pj[PWALL, f] == 0.0:
-                    fh, fn, ft, fl, fc, sw, hold = _fluid_face(Pj, Pj, f - 1, f, PU, PV, PGX, Lj[f], Dj[f], tanphi,
-                                                               h_dry, reuse_held, np.int64(Hj[f]))
-                    Hj[f] = hold
-                    _put(Fj, f, fh, fn, ft, fl, fc)
-                    smax = max(smax, sw)
-                    continue
+            in_pass = f >= lo and f < lo + m
+            if in_pass and Fj[FX, f] == 0.0:
+                smax = max(smax, Fj[FS, f])
+                continue
             iL = f - 1
             iR = f
-            inL = iL >= 0 and wall[j, iL] == 0
-            inR = iR < nx and wall[j, iR] == 0
-            if not inL and not inR:
-                for c in range(NFLUX):
-                    F[j, c, f] = 0.0
-                continue
-            fh, fn, ft, fl, fc, sw, hold = _face(
-                q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, inL, j, iL, inR, j, iR,
-                iL >= 1 and wall[j, iL - 1] == 0, j, iL - 1, iR + 1 < nx and wall[j, iR + 1] == 0, j, iR + 1,
-                fx[LEN, j, f], fx[DIST, j, f], f == 0 and open_lo, f == nx and open_hi, reuse_held,
-                np.int64(held[j, f]), half_dt, P, PWX)
-            held[j, f] = hold
-            _put(F[j], f, fh, fn, ft, fl, fc)
+            if in_pass and Pj[PWALL, iL] == 0.0 and Pj[PWALL, iR] == 0.0:
+                fh, fn, ft, fl, fc, sw, hold = _fluid_face(Pj, Pj, iL, iR, PU, PV, PGX, Lj[f], Dj[f], tanphi, h_dry,
+                                                           reuse_held, np.int64(Hj[f]))
+            else:
+                inL = iL >= 0 and wall[j, iL] == 0
+                inR = iR < nx and wall[j, iR] == 0
+                if not inL and not inR:
+                    for c in range(NFLUX):
+                        Fj[c, f] = 0.0
+                    continue
+                fh, fn, ft, fl, fc, sw, hold = _face(
+                    q, vel, kg, lam, aux, tanphi, h_dry, 0, GX, inL, j, iL, inR, j, iR,
+                    iL >= 1 and wall[j, iL - 1] == 0, j, iL - 1, iR + 1 < nx and wall[j, iR + 1] == 0, j, iR + 1,
+                    Lj[f], Dj[f], f == 0 and open_lo, f == nx and open_hi, reuse_held, np.int64(Hj[f]), half_dt, P,
+                    PWX)
+            Hj[f] = hold
+            _put(Fj, f, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
         rowmax[j] = smax
 
@@ -430,30 +427,26 @@ def y_fluxes(q, vel, kg, lam, aux, fy, wall, tanphi, h_dry, open_lo, open_hi, re
         smax = 0.0
         for ii in range(i1 - i0):
             i = np.int64(i0 + ii)
-            if vector:
-                if Gf[FX, i] == 0.0:
-                    smax = max(smax, Gf[FS, i])
-                    continue
-                if PL[PWALL, i] == 0.0 and PR[PWALL, i] == 0.0:
-                    fh, fn, ft, fl, fc, sw, hold = _fluid_face(PL, PR, i, i, PV, PU, PGY, fy[LEN, f, i], fy[DIST, f, i],
-                                                               tanphi, h_dry, reuse_held, np.int64(held[f, i]))
-                    held[f, i] = hold
-                    _put(Gf, i, fh, fn, ft, fl, fc)
-                    smax = max(smax, sw)
-                    continue
-            inL = jL >= 0 and wall[jL, i] == 0
-            inR = jR < ny and wall[jR, i] == 0
-            if not inL and not inR:
-                for c in range(NFLUX):
-                    G[f, c, i] = 0.0
+            if vector and Gf[FX, i] == 0.0:
+                smax = max(smax, Gf[FS, i])
                 continue
-            fh, fn, ft, fl, fc, sw, hold = _face(
-                q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, inL, jL, i, inR, jR, i,
-                jL >= 1 and wall[jL - 1, i] == 0, jL - 1, i, jR + 1 < ny and wall[jR + 1, i] == 0, jR + 1, i,
-                fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held,
-                np.int64(held[f, i]), half_dt, P, PWY)
+            if vector and PL[PWALL, i] == 0.0 and PR[PWALL, i] == 0.0:
+                fh, fn, ft, fl, fc, sw, hold = _fluid_face(PL, PR, i, i, PV, PU, PGY, fy[LEN, f, i], fy[DIST, f, i],
+                                                           tanphi, h_dry, reuse_held, np.int64(held[f, i]))
+            else:
+                inL = jL >= 0 and wall[jL, i] == 0
+                inR = jR < ny and wall[jR, i] == 0
+                if not inL and not inR:
+                    for c in range(NFLUX):
+                        Gf[c, i] = 0.0
+                    continue
+                fh, fn, ft, fl, fc, sw, hold = _face(
+                    q, vel, kg, lam, aux, tanphi, h_dry, 1, GY, inL, jL, i, inR, jR, i,
+                    jL >= 1 and wall[jL - 1, i] == 0, jL - 1, i, jR + 1 < ny and wall[jR + 1, i] == 0, jR + 1, i,
+                    fy[LEN, f, i], fy[DIST, f, i], f == 0 and open_lo, f == ny and open_hi, reuse_held,
+                    np.int64(held[f, i]), half_dt, P, PWY)
             held[f, i] = hold
-            _put(G[f], i, fh, fn, ft, fl, fc)
+            _put(Gf, i, fh, fn, ft, fl, fc)
             smax = max(smax, sw)
         rowmax[f] = smax
 

@@ -110,62 +110,170 @@ def snout_flags(q, wall, fx, fy, h_dry, eps, step, j0, j1, i0, i1, out):
     fall of ``step`` metres per cell spacing (``spacing``: the mean distance to the neighbours used).
     Returns (flagged cells, wet cells) in the box.
     """
-    ny, nx = q.shape[1], q.shape[2]
     flagged = 0
     wet = 0
     for jj in prange(j1 - j0):
-        j = np.int64(j0 + jj)
-        for ii in range(i1 - i0):
-            i = np.int64(i0 + ii)
-            out[j, i] = 0
-            h = q[H, j, i]
-            if h <= h_dry or wall[j, i] != 0:
-                continue
-            wet += 1
-            dx = 0.0            # h_E - h_W over the neighbours that are not walls
-            tx = 0.0
-            if i + 1 < nx and wall[j, i + 1] == 0:
-                dx += q[H, j, i + 1] - h
-                tx += eps * fx[DIST, j, i + 1] + step
-            if i >= 1 and wall[j, i - 1] == 0:
-                dx += h - q[H, j, i - 1]
-                tx += eps * fx[DIST, j, i] + step
-            dy = 0.0
-            ty = 0.0
-            if j + 1 < ny and wall[j + 1, i] == 0:
-                dy += q[H, j + 1, i] - h
-                ty += eps * fy[DIST, j + 1, i] + step
-            if j >= 1 and wall[j - 1, i] == 0:
-                dy += h - q[H, j - 1, i]
-                ty += eps * fy[DIST, j, i] + step
-            if is_snout(q[HU, j, i], q[HV, j, i], dx, dy, tx, ty):
-                out[j, i] = 1
-                flagged += 1
+        f, w = _snout_row(q, wall, fx, fy, h_dry, eps, step, np.int64(j0 + jj), i0, i1, out)
+        flagged += f
+        wet += w
     return flagged, wet
+
+
+# Cells in a chunk of the snout flags' row loop: a chunk with no wet cell is only written 0 (real scenes are mostly dry)
+CHUNK = 32
+
+
+@njit(cache=True, error_model="numpy")
+def _snout_row(q, wall, fx, fy, h_dry, eps, step, j, i0, i1, out):
+    """:func:`snout_flags` over cells i0 .. i1-1 of row j: (flagged, wet).
+
+    The columns with both x neighbours on the grid go in chunks of ``CHUNK``: one with no wet cell is written 0
+    after reading its depths alone, any other goes through :func:`_snout_span`; the two edge columns take
+    :func:`_snout_cell`."""
+    nx = q.shape[2]
+    lo = min(max(i0, 1), i1)
+    hi = max(min(i1, nx - 1), lo)
+    flagged = 0
+    wet = 0
+    for i in range(i0, lo):
+        f, w = _snout_cell(q, wall, fx, fy, h_dry, eps, step, j, np.int64(i), out)
+        flagged += f
+        wet += w
+    h = q[H, j]
+    o = out[j]
+    for c0 in range(lo, hi, CHUNK):
+        c1 = min(c0 + CHUNK, hi)
+        if _any_above(h[c0:c1], h_dry):
+            f, w = _snout_span(q, wall, fx, fy, h_dry, eps, step, j, c0, c1, out)
+            flagged += f
+            wet += w
+        else:
+            o[c0:c1] = 0
+    for i in range(hi, i1):
+        f, w = _snout_cell(q, wall, fx, fy, h_dry, eps, step, j, np.int64(i), out)
+        flagged += f
+        wet += w
+    return flagged, wet
+
+
+@njit(cache=True, error_model="numpy")
+def _any_above(h, h_dry):
+    """Whether any depth of the row view ``h`` is above ``h_dry`` (an or-reduction, which vectorises)."""
+    wet = False
+    for i in range(h.shape[0]):
+        wet |= h[i] > h_dry
+    return wet
+
+
+@njit(cache=True, error_model="numpy")
+def _snout_span(q, wall, fx, fy, h_dry, eps, step, j, lo, hi, out):
+    """:func:`snout_flags` over cells lo .. hi-1 of row j, all with both x neighbours on the grid: (flagged, wet).
+
+    One loop in select form over row views indexed from 0, which vectorises: a neighbour that is a wall, or a row
+    beyond the grid's edge (read, clamped, but not used), adds nothing, as in :func:`_snout_cell`, and the sums
+    run in its order, so the flags are the same."""
+    ny = q.shape[1]
+    flagged = 0
+    wet = 0
+    has_n = j + 1 < ny
+    has_s = j >= 1
+    jn = min(j + 1, ny - 1)
+    js = max(j - 1, 0)
+    hc, hw, he, hn, hs = q[H, j, lo:hi], q[H, j, lo - 1:hi - 1], q[H, j, lo + 1:hi + 1], q[H, jn, lo:hi], \
+        q[H, js, lo:hi]
+    mx, my = q[HU, j, lo:hi], q[HV, j, lo:hi]
+    wc, ww, we, wn, ws = wall[j, lo:hi], wall[j, lo - 1:hi - 1], wall[j, lo + 1:hi + 1], wall[jn, lo:hi], \
+        wall[js, lo:hi]
+    de, dw, dn, ds = fx[DIST, j, lo + 1:hi + 1], fx[DIST, j, lo:hi], fy[DIST, j + 1, lo:hi], fy[DIST, j, lo:hi]
+    o = out[j, lo:hi]
+    for k in range(hi - lo):
+        h = hc[k]
+        fluid = (h > h_dry) & (wc[k] == 0)
+        use_e = we[k] == 0
+        use_w = ww[k] == 0
+        use_n = has_n & (wn[k] == 0)
+        use_s = has_s & (ws[k] == 0)
+        dx = 0.0
+        tx = 0.0
+        dx += (he[k] - h) if use_e else 0.0
+        tx += (eps * de[k] + step) if use_e else 0.0
+        dx += (h - hw[k]) if use_w else 0.0
+        tx += (eps * dw[k] + step) if use_w else 0.0
+        dy = 0.0
+        ty = 0.0
+        dy += (hn[k] - h) if use_n else 0.0
+        ty += (eps * dn[k] + step) if use_n else 0.0
+        dy += (h - hs[k]) if use_s else 0.0
+        ty += (eps * ds[k] + step) if use_s else 0.0
+        flag = fluid & is_snout(mx[k], my[k], dx, dy, tx, ty)
+        o[k] = np.uint8(1) if flag else np.uint8(0)
+        flagged += 1 if flag else 0
+        wet += 1 if fluid else 0
+    return flagged, wet
+
+
+@njit(inline="always", cache=True, error_model="numpy")
+def _snout_cell(q, wall, fx, fy, h_dry, eps, step, j, i, out):
+    """:func:`snout_flags` in cell (j, i), any cell of the grid: (flagged, wet), each 0 or 1."""
+    ny, nx = q.shape[1], q.shape[2]
+    out[j, i] = 0
+    h = q[H, j, i]
+    if h <= h_dry or wall[j, i] != 0:
+        return 0, 0
+    dx = 0.0            # h_E - h_W over the neighbours that are not walls
+    tx = 0.0
+    if i + 1 < nx and wall[j, i + 1] == 0:
+        dx += q[H, j, i + 1] - h
+        tx += eps * fx[DIST, j, i + 1] + step
+    if i >= 1 and wall[j, i - 1] == 0:
+        dx += h - q[H, j, i - 1]
+        tx += eps * fx[DIST, j, i] + step
+    dy = 0.0
+    ty = 0.0
+    if j + 1 < ny and wall[j + 1, i] == 0:
+        dy += q[H, j + 1, i] - h
+        ty += eps * fy[DIST, j + 1, i] + step
+    if j >= 1 and wall[j - 1, i] == 0:
+        dy += h - q[H, j - 1, i]
+        ty += eps * fy[DIST, j, i] + step
+    if is_snout(q[HU, j, i], q[HV, j, i], dx, dy, tx, ty):
+        out[j, i] = 1
+        return 1, 1
+    return 0, 1
 
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def relax(q, lam, snout, lam_h, d_body, d_snout, c_d, dt, h_dry, drained, j0, j1, i0, i1):
     """Exact exponential relaxation of λ = hλ/h towards its target over dt, for λ above the target only (a cell
     below it has no source to rise with); writes λ into ``lam`` and hλ into q."""
-    lam_dry = 0.0 if drained else lam_h
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
-        for ii in range(i1 - i0):
-            i = np.int64(i0 + ii)
-            h = q[H, j, i]
-            if h <= h_dry:
-                lam[j, i] = lam_dry
-                q[HL, j, i] = h * lam_dry
-                continue
-            front = snout[j, i] != 0
-            d = d_snout if front else d_body
-            target = 0.0 if front and drained else lam_h
-            lm = min(1.0, max(0.0, q[HL, j, i] / h))
-            if lm > target:
-                lm = target + (lm - target) * math.exp(-c_d * d * dt / (h * h))
-            lam[j, i] = lm
-            q[HL, j, i] = h * lm
+        _relax_row(q[H, j, i0:i1], q[HL, j, i0:i1], lam[j, i0:i1], snout[j, i0:i1], lam_h, d_body, d_snout, c_d,
+                   dt, h_dry, drained)
+
+
+@njit(cache=True, error_model="numpy")
+def _relax_row(h_, hl, lam, snout, lam_h, d_body, d_snout, c_d, dt, h_dry, drained):
+    """:func:`relax` over one row's views; a dry cell gets the reading's target for no mass.
+
+    Branches, not selects: there is no vector ``exp`` here (numba has no SVML on this platform), and a loop in
+    select form calls the scalar ``exp`` in every lane, dry cells included.  That halved the time on a grid wet
+    throughout but took 2.5x as long on the USGS flume, whose box is mostly dry (``docs/kernels.md``)."""
+    lam_dry = 0.0 if drained else lam_h
+    for i in range(h_.shape[0]):
+        h = h_[i]
+        if h <= h_dry:
+            lam[i] = lam_dry
+            hl[i] = h * lam_dry
+            continue
+        front = snout[i] != 0
+        d = d_snout if front else d_body
+        target = lam_dry if front else lam_h
+        lm = min(1.0, max(0.0, hl[i] / h))
+        if lm > target:
+            lm = target + (lm - target) * math.exp(-c_d * d * dt / (h * h))
+        lam[i] = lm
+        hl[i] = h * lm
 
 
 @njit(parallel=True, cache=True, error_model="numpy")

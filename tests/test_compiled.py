@@ -532,3 +532,47 @@ def test_second_order_face_loop_is_vectorised(face_asm, name):
     counts = [packed_arithmetic_or_compares(a) for a in own_code(rec)]
     assert all(n >= MIN_PACKED for n in counts), (
         f"muscl.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")
+
+
+# The loop of the snout flags over a chunk with a wet cell (`solver.pore_pressure`), which runs after every step of a
+# debris flow with the paper's closure.  (The relaxation's loop is branches around a scalar `exp`, by choice.)
+PORE_LOOPS = ("_snout_span",)
+
+PORE_ASM_SCRIPT = textwrap.dedent('''
+    import json, sys
+    import numpy as np
+    from solver import PorePressure, Terrain
+    from solver import pore_pressure as muscl   # the name _DUMP_NAMED reads
+
+    t = Terrain.plane(slope_deg=35.0, nx=12, ny=6, dx=0.01)
+    rng = np.random.default_rng(0)
+    q = np.zeros((4, 6, 12))
+    q[0] = rng.uniform(0.0, 0.02, (6, 12))
+    q[1], q[3] = q[0] * rng.normal(size=(6, 12)), 0.5 * q[0]
+    snout, lam = np.zeros((6, 12), np.uint8), np.zeros((6, 12))
+    muscl.snout_flags(q, np.zeros((6, 12), np.uint8), t.fx, t.fy, 1e-4, 1e-3, 0.0, 0, 6, 0, 12, snout)
+    muscl.relax(q, lam, snout, 0.4, 1e-4, 1e-2, 2.5, 1e-3, 1e-4, True, 0, 6, 0, 12)
+    out = {"callers": [a for d in (muscl.snout_flags, muscl.relax) for a in (d.inspect_asm(s) for s in d.signatures)]}
+''') + _DUMP_NAMED
+
+
+@pytest.fixture(scope="module")
+def pore_asm(tmp_path_factory):
+    _skip_unless_vector_host()
+    return _run(PORE_ASM_SCRIPT, *PORE_LOOPS, pythonpath=REPO, cache_dir=tmp_path_factory.mktemp("numba-cache"))
+
+
+@pytest.mark.parametrize("name", PORE_LOOPS)
+def test_pore_pressure_loop_is_vectorised(pore_asm, name):
+    """The snout flags' loop is packed double arithmetic or compares in its own compile and in its copy in the
+    caller's module.  Written with branches and signed indices (numba's negative-index test), it was scalar and
+    took 14.5 ns a cell on the throughput study's grid wet throughout, against 3.5 (``docs/kernels.md``)."""
+    rec = pore_asm[name]
+    assert rec, f"pore_pressure.{name} was never compiled"
+    counts = [packed_arithmetic_or_compares(a) for a in own_code(rec)]
+    assert all(n >= MIN_PACKED for n in counts), (
+        f"pore_pressure.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")
+    in_callers = function_bodies("".join(pore_asm["callers"]))
+    copies = [packed_arithmetic_or_compares(in_callers.get(symbol, "")) for _, symbol in rec]
+    assert all(n >= MIN_PACKED for n in copies), (
+        f"pore_pressure.{name}'s copy in its caller's module is not vectorised: {copies} packed instructions")

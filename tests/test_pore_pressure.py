@@ -74,6 +74,47 @@ def test_snout_flags_follow_the_four_criteria(criterion):
     assert (flagged, wet) == (expect.sum(), h.size)
 
 
+
+@pytest.mark.parametrize("criterion", ["gradient", "step"])
+def test_snout_flags_beside_walls_and_in_a_box(criterion):
+    """One-sided differences next to walls and the grid's edges, over a box that touches two edges: the flags and
+    counts are those of the criterion written out in NumPy (a neighbour that is a wall or off the grid adds
+    neither its depth difference nor its threshold), and cells outside the box keep what they had."""
+    rng = np.random.default_rng(7)
+    ny, nx, dx = 11, 37, 0.1
+    t = Terrain.plane(0.0, nx=nx, ny=ny, dx=dx)
+    h = rng.uniform(0.01, 0.2, size=(ny, nx))
+    h[rng.random((ny, nx)) < 0.15] = 0.0
+    wall = (rng.random((ny, nx)) < 0.1).astype(np.uint8)
+    u, v = rng.normal(size=(ny, nx)), rng.normal(size=(ny, nx))
+    q = np.zeros((4, ny, nx))
+    q[0], q[1], q[2] = h, h * u, h * v
+    pp = PorePressure(snout_criterion=criterion, snout_step=0.02)
+    eps, step = pp.snout_thresholds
+    j0, j1, i0, i1 = 0, 8, 3, nx
+    out = np.full((ny, nx), 7, np.uint8)
+    flagged, wet = snout_flags(q, wall, t.fx, t.fy, 1e-8, eps, step, j0, j1, i0, i1, out)
+
+    hp = np.pad(h, 1)
+    open_ = np.pad(wall == 0, 1)             # off the grid counts as a wall
+    c = (slice(1, -1), slice(1, -1))
+    e, w, n, s = (slice(1, -1), slice(2, None)), (slice(1, -1), slice(None, -2)), (slice(2, None), slice(1, -1)), \
+        (slice(None, -2), slice(1, -1))
+    ddx = np.where(open_[e], hp[e] - hp[c], 0.0) + np.where(open_[w], hp[c] - hp[w], 0.0)
+    ddy = np.where(open_[n], hp[n] - hp[c], 0.0) + np.where(open_[s], hp[c] - hp[s], 0.0)
+    tx = (open_[e].astype(float) + open_[w]) * (eps * dx + step)
+    ty = (open_[n].astype(float) + open_[s]) * (eps * dx + step)
+    fluid = (h > 1e-8) & (wall == 0)
+    expect = fluid & (((u > 0) & (ddx < -tx)) | ((u < 0) & (ddx > tx)) | ((v > 0) & (ddy < -ty)) |
+                      ((v < 0) & (ddy > ty)))
+    box = (slice(j0, j1), slice(i0, i1))
+    np.testing.assert_array_equal(out[box], expect[box].astype(np.uint8))
+    outside = np.ones((ny, nx), bool)
+    outside[box] = False
+    assert np.all(out[outside] == 7)
+    assert 0 < expect[box].sum() < fluid[box].sum()
+    assert (flagged, wet) == (expect[box].sum(), fluid[box].sum())
+
 def _block_on_a_slope(initial_lambda, drained, lam_h=None):
     t = Terrain.plane(31.0, nx=120, ny=10, dx=0.05)
     h0 = np.zeros(t.shape)
