@@ -11,14 +11,14 @@ second order (``--earth-pressure isotropic``, k = 1: every stepper's grid slides
 volume at rest at the end of each order's runs, since resting cells and held faces take other paths than moving
 ones.  For each size it times ``--steps`` steps (at least 20 on grids above 256^2; median of ``--repeat`` runs, JIT
 compile excluded by a warm-up run) of first order (solver.row_sweep) and second order (solver.muscl) with one thread
-and with all threads, and the NumPy twin of the first-order step (solver.reference) in the same process.  A second
-table gives, on a wet debris grid (one thread, first order), the cost of each pore-pressure model: the run's rate
-with λ constant, with the paper's closure (snout flags and relaxation, no ramp) and with the dilatancy model
-(solver.dilatancy: transport of hm and hλ by the step's mass fluxes and the source step), and the model's own
-kernels timed alone, in ns per cell update.  A third table sets the first-order rate beside an in-run yardstick, a
-bare first-order shallow-water HLL kernel written plainly in numba (:func:`bare_hll_step`), and beside the memory
-roof: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move (:func:`bytes_per_update`).  A
-line gives the floor of a first-order face pass: the Riemann solver alone over a contiguous row
+and with all threads (in pairs of runs back to back, and the median of the pairs' ratios), and the NumPy twin of the
+first-order step (solver.reference) in the same process.  A second table gives, on a wet debris grid (one thread,
+first order), the cost of each pore-pressure model: the run's rate with λ constant, with the paper's closure (snout
+flags and relaxation, no ramp) and with the dilatancy model (solver.dilatancy: transport of hm and hλ by the step's
+mass fluxes and the source step), and the model's own kernels timed alone, in ns per cell update.  A third table
+sets the first-order rate beside an in-run yardstick, a bare first-order shallow-water HLL kernel written plainly in
+numba (:func:`bare_hll_step`), and beside the memory roof: the machine's bandwidth (a NumPy copy) over the bytes a
+cell update must move (:func:`bytes_per_update`).  A line gives the floor of a first-order face pass: the Riemann solver alone over a contiguous row
 (:func:`riemann_ns`).  A fourth table gives where a first-order step's time goes: the step cut after each of its
 stages (:func:`stage_costs`).  A line then gives what a 16x larger dry margin costs (the active box skips dry cells).
 The rates are whole runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps
@@ -76,14 +76,29 @@ def numba_rate(n, order, threads, steps, repeat, split: bool = False) -> float:
 def _timed(n, order, threads, steps, repeat, split: bool = False) -> tuple[float, float]:
     """(rate, share of the volume at rest at the end): resting cells and held faces take other paths than moving
     ones, so the rate is only comparable between runs whose grids are as much at rest."""
-    numba.set_num_threads(threads)
     scene, mat = wet_scene(n)
-    rates = []
-    for _ in range(repeat):
-        r = simulate(scene, mat, t_end=1e9, order=order, stop_at_rest=False, max_steps=steps, track_maxima=False,
-                     split=split)
-        rates.append(r.cell_updates / r.wall_time)
-    return float(np.median(rates)), 1.0 - r.moving_fraction
+    runs = [_run_rate(scene, mat, order, threads, steps, split) for _ in range(repeat)]
+    return float(np.median([r for r, _ in runs])), runs[-1][1]
+
+
+def _run_rate(scene, mat, order, threads, steps, split) -> tuple[float, float]:
+    """(cell updates per second, share of the volume at rest at the end) of one run on ``threads`` threads."""
+    numba.set_num_threads(threads)
+    r = simulate(scene, mat, t_end=1e9, order=order, stop_at_rest=False, max_steps=steps, track_maxima=False,
+                 split=split)
+    return r.cell_updates / r.wall_time, 1.0 - r.moving_fraction
+
+
+def paired_threads(n, order, threads, steps, repeat, split: bool = False) -> tuple[float, float, float, float]:
+    """(rate on one thread, rate on ``threads``, their ratio, share at rest on one thread): ``repeat`` pairs of
+    runs, one thread then ``threads``, back to back, so that the host's drift over minutes moves both alike; the
+    ratio is the median of the pairs' ratios, the rates the medians of each."""
+    scene, mat = wet_scene(n)
+    pairs = [(_run_rate(scene, mat, order, 1, steps, split), _run_rate(scene, mat, order, threads, steps, split))
+             for _ in range(repeat)]
+    one, many = [a[0] for a, _ in pairs], [b[0] for _, b in pairs]
+    return (float(np.median(one)), float(np.median(many)), float(np.median(np.divide(many, one))),
+            pairs[-1][0][1])
 
 
 def model_rate(n, material, model, steps, repeat) -> float:
@@ -364,25 +379,27 @@ def main(argv=None):
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, numba {numba.__version__}, "
           f"numpy {np.__version__}, {allt} numba threads available")
     numba_rate(32, 1, 1, 3, 1)      # warm-up: compile (or load the cache) outside the timings
+    numba_rate(32, 1, allt, 3, 1)   # and start the threads
     numba_rate(32, 2, 1, 3, 1)
     numba_rate(32, 2, 1, 3, 1, split=True)
     print(f"kernels: {kernel_origin()}")
     print("million cell updates per second (median of %d runs of %d steps; an unsplit second-order step counts two "
           "updates a cell, its two stages, a split one one); rest%%: share of the volume at rest at the end, one "
           "thread" % (a.repeat, a.steps))
-    hdr = (f"{'grid':>6} {'o1 1thr':>8} {'o1 all':>8} {'o2 1thr':>8} {'o2 all':>8} {'o2s 1thr':>9} {'numpy o1':>9} "
-           f"{'o1/numpy':>9} {'rest% o1':>8} {'o2':>5} {'o2s':>5}")
+    print("o1 x, o2 x: the rate on all threads over that on one, the median of the ratios of runs made in pairs "
+          "back to back")
+    hdr = (f"{'grid':>6} {'o1 1thr':>8} {'o1 all':>8} {'o1 x':>5} {'o2 1thr':>8} {'o2 all':>8} {'o2 x':>5} "
+           f"{'o2s 1thr':>9} {'numpy o1':>9} {'o1/numpy':>9} {'rest% o1':>8} {'o2':>5} {'o2s':>5}")
     print(hdr)
     for n in a.sizes:
         steps = max(20, a.steps * 256 * 256 // (n * n)) if n > 256 else a.steps
-        r11, rest1 = _timed(n, 1, 1, steps, a.repeat)
-        r1a = numba_rate(n, 1, allt, steps, a.repeat)
-        r21, rest2 = _timed(n, 2, 1, steps, a.repeat)
-        r2a = numba_rate(n, 2, allt, steps, a.repeat)
+        r11, r1a, x1, rest1 = paired_threads(n, 1, allt, steps, a.repeat)
+        r21, r2a, x2, rest2 = paired_threads(n, 2, allt, steps, a.repeat)
         r2s, rest2s = _timed(n, 2, 1, steps, a.repeat, split=True)
         rn = numpy_rate(n, max(3, steps // 4), a.repeat) if n <= a.numpy_max else float("nan")
-        print(f"{n:>5}² {r11 / 1e6:8.1f} {r1a / 1e6:8.1f} {r21 / 1e6:8.1f} {r2a / 1e6:8.1f} {r2s / 1e6:9.1f} "
-              f"{rn / 1e6:9.2f} {r11 / rn:9.1f} {100 * rest1:5.0f} {100 * rest2:5.0f} {100 * rest2s:5.0f}")
+        print(f"{n:>5}² {r11 / 1e6:8.1f} {r1a / 1e6:8.1f} {x1:5.2f} {r21 / 1e6:8.1f} {r2a / 1e6:8.1f} {x2:5.2f} "
+              f"{r2s / 1e6:9.1f} {rn / 1e6:9.2f} {r11 / rn:9.1f} {100 * rest1:5.0f} {100 * rest2:5.0f} "
+              f"{100 * rest2s:5.0f}")
     bw = bandwidth()
     print(f"\nyardstick and roof: a bare first-order shallow-water HLL kernel (studies.throughput.bare_hll_step) on "
           f"the same grids, one thread; memory bandwidth {bw / 1e9:.1f} GB/s (NumPy copy); the DFE kernel's rate "
