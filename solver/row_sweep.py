@@ -658,47 +658,54 @@ def _keep_y(G, g, la, mt, ca, jf, mfy):
 
 
 @njit(**_JIT)
-def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k_pass, mode, tanphi, sin_phi_int,
-                visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature,
-                transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx, mfy, upto):
-    """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row);
-    each row stops after stage ``upto`` (``UPTO_*``)."""
+def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, cc, mc, ja, jb, first, k_act, k_pass, mode, tanphi,
+                sin_phi_int, visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
+                curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx, mfy,
+                upto):
+    """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row), of
+    which the columns cc .. cc+mc-1 are stepped; each row stops after stage ``upto`` (``UPTO_*``).
+
+    The columns outside cc .. cc+mc-1 hold no mass within two cells of these rows (:func:`_row_blocks`), so the
+    step would leave them as they are: they are copied (:func:`_outside_row`), and the row's statistics run over
+    all the box columns, as if they had been stepped."""
     ny, nx = q.shape[1], q.shape[2]
     la = ca - t * TW + 2
+    lc = cc - t * TW + 2
     c_fac = max(1.0, k_pass)
+    kfix = k_act if mode == MODE_ACTIVE else (k_pass if mode == MODE_PASSIVE else 1.0)
     R = np.empty(4 * NRING * W)
     K = np.empty(2 * NK * W)
     Y = np.empty(NFLUX * W)
     G = np.zeros(2 * NFLUX * W)
     O = np.empty(5 * W)
     for jr in range(ja - 2, ja + 2):
-        _gather_row(q, lam, kap, St, t, jr, ca, la, mt, h_dry, c_fac, tracer, R, jr % 4)
+        _gather_row(q, lam, kap, St, t, jr, cc, lc, mc, h_dry, c_fac, tracer, R, jr % 4)
     for jr in range(ja - 1, ja + 1):
-        _coefficients_row(R, K, St, t, ny, jr % 4, (jr - 1) % 4, (jr + 1) % 4, jr % 2, jr, la, mt, k_act,
+        _coefficients_row(R, K, St, t, ny, jr % 4, (jr - 1) % 4, (jr + 1) % 4, jr % 2, jr, lc, mc, k_act,
                           k_pass, mode, h_dry, strain_k, dt_prev)
     if do_y:
-        r = _y_faces(R, K, St, t, ny, ja, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G, (ja % 2) * NFLUX * W)
+        r = _y_faces(R, K, St, t, ny, ja, lc, mc, open_y_lo, open_y_hi, tanphi, h_dry, G, (ja % 2) * NFLUX * W)
         if first:
             rate_y_t[t, ja] = r
         if keep_mass_flux:
-            _keep_y(G, (ja % 2) * NFLUX * W, la, mt, ca, ja, mfy)
-    x_lo = ca == 0 and open_x_lo
-    x_hi = ca + mt == nx and open_x_hi
+            _keep_y(G, (ja % 2) * NFLUX * W, lc, mc, cc, ja, mfy)
+    x_lo = cc == 0 and open_x_lo
+    x_hi = cc + mc == nx and open_x_hi
     for j in range(ja, jb):
-        _gather_row(q, lam, kap, St, t, j + 2, ca, la, mt, h_dry, c_fac, tracer, R, (j + 2) % 4)
+        _gather_row(q, lam, kap, St, t, j + 2, cc, lc, mc, h_dry, c_fac, tracer, R, (j + 2) % 4)
         if upto < UPTO_COEFFICIENTS:
             continue
-        _coefficients_row(R, K, St, t, ny, (j + 1) % 4, j % 4, (j + 2) % 4, (j + 1) % 2, j + 1, la, mt, k_act,
+        _coefficients_row(R, K, St, t, ny, (j + 1) % 4, j % 4, (j + 2) % 4, (j + 1) % 2, j + 1, lc, mc, k_act,
                           k_pass, mode, h_dry, strain_k, dt_prev)
         gS = (j % 2) * NFLUX * W
         gN = ((j + 1) % 2) * NFLUX * W
         if upto < UPTO_Y_FACES:
             continue
         if do_y:
-            rate_y_t[t, j + 1] = _y_faces(R, K, St, t, ny, j + 1, la, mt, open_y_lo, open_y_hi, tanphi, h_dry, G,
+            rate_y_t[t, j + 1] = _y_faces(R, K, St, t, ny, j + 1, lc, mc, open_y_lo, open_y_hi, tanphi, h_dry, G,
                                           gN)
             if keep_mass_flux:
-                _keep_y(G, gN, la, mt, ca, j + 1, mfy)
+                _keep_y(G, gN, lc, mc, cc, j + 1, mfy)
         sC = j % 4
         kC = j % 2
         r0 = sC * NRING * W
@@ -706,31 +713,34 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
         sb = _srow(t, ny, j)
         if upto < UPTO_X_FACES:
             continue
-        _faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, la - 1, 1,
-               mt + 1, tanphi, h_dry, Y)
-        _fix_faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, la - 1, 1,
-                   mt + 1, x_lo, x_hi, False, tanphi, h_dry, Y)
+        _faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, lc - 1, 1,
+               mc + 1, tanphi, h_dry, Y)
+        _fix_faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, lc - 1, 1,
+                   mc + 1, x_lo, x_hi, False, tanphi, h_dry, Y)
         st = stats_t[t, j]
-        st[ST_RATE_X] = _row_max(Y[FS * W + la - 1:FS * W + la + mt])
+        st[ST_RATE_X] = _row_max(Y[FS * W + lc - 1:FS * W + lc + mc])
         if keep_mass_flux:
-            for n in range(mt + 1):         # local face la - 1 + n is grid x face ca + n
-                mfx[j, _u(ca + n)] = Y[_u(FH * W + la - 1 + n)]
+            for n in range(mc + 1):         # local face lc - 1 + n is grid x face cc + n
+                mfx[j, _u(cc + n)] = Y[_u(FH * W + lc - 1 + n)]
         if upto < UPTO_UPDATE:
             continue
-        _update_row(R, K, St, Y, G, gS, gN, (j - 1) % 4, sC, (j + 1) % 4, kC, sb, _srow(t, ny, j + 1), la, mt, dt,
+        _update_row(R, K, St, Y, G, gS, gN, (j - 1) % 4, sC, (j + 1) % 4, kC, sb, _srow(t, ny, j + 1), lc, mc, dt,
                     tanphi, sin_phi_int, visc, turb, h_dry, h_tol, do_y, curvature, transverse, tracer, O)
         if upto < UPTO_ALL:
             continue
+        if mc < mt:
+            _outside_row(q, j, ca, la, lc - la, R, r0, O, K, k0, kfix)
+            _outside_row(q, j, cc + mc, lc + mc, la + mt - lc - mc, R, r0, O, K, k0, kfix)
         _row_stats(O, R, sC, St, sb, la, mt, ca, h_film, st)
         out = 0.0
         if x_lo:
-            out -= St[_u(sb + S_LENW * W + la)] * Y[_u(FH * W + la - 1)]
+            out -= St[_u(sb + S_LENW * W + lc)] * Y[_u(FH * W + lc - 1)]
         if x_hi:
-            out += St[_u(sb + S_LENW * W + la + mt)] * Y[_u(FH * W + la + mt - 1)]
+            out += St[_u(sb + S_LENW * W + lc + mc)] * Y[_u(FH * W + lc + mc - 1)]
         if do_y and j == 0 and open_y_lo:
-            out -= _edge_dot(St, sb, la, mt, G, gS)
+            out -= _edge_dot(St, sb, lc, mc, G, gS)
         if do_y and j == ny - 1 and open_y_hi:
-            out += _edge_dot(St, _srow(t, ny, ny), la, mt, G, gN)
+            out += _edge_dot(St, _srow(t, ny, ny), lc, mc, G, gN)
         st[ST_OUT] = out
         for f in range(4 if tracer else 3):
             for n in range(mt):
@@ -740,6 +750,91 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, ja, jb, first, k_act, k
                 kap_out[j, _u(ca + n)] = K[_u(k0 + K_K * W + la + n)]
 
 
+@njit(**_JIT)
+def _outside_row(q, j, c0, l0, n, R, r0, O, K, k0, kfix):
+    """Columns c0 .. c0+n-1 of row j (local l0 ..), which the step leaves as they are: their state into ``O``,
+    their depth into the ring slot at ``r0`` (the statistics compare the two) and k = ``kfix``, a dry cell's."""
+    tracer = q.shape[0] > HL
+    for m in range(n):
+        c = _u(l0 + m)
+        i = _u(c0 + m)
+        h = q[H, j, i]
+        O[c] = h
+        O[_u(W) + c] = q[HU, j, i]
+        O[_u(2 * W) + c] = q[HV, j, i]
+        O[_u(3 * W) + c] = q[HL, j, i] if tracer else 0.0
+        O[_u(4 * W) + c] = 0.0
+        R[_u(r0 + R_H * W) + c] = h
+        K[_u(k0 + K_K * W) + c] = kfix
+
+
+# rows in a block of the sweep: a block steps only the columns within two cells of the mass of its rows
+BLOCK = 16
+# what a task's first rows cost (the ring's rows it gathers before its first update), in rows of its columns
+PREAMBLE = 3
+
+
+@njit(parallel=True, **_JIT)
+def _row_extents(q, j0, j1, i0, i1, lo, hi):
+    """First and last column of [i0, i1) with mass (h > 0) of each row j0 .. j1-1 into ``lo[j]``, ``hi[j]``
+    (``i1`` and an index below ``lo[j]`` where there is none)."""
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        h = q[H, j]
+        a = i0
+        while a < i1 and not h[a] > 0.0:
+            a += 1
+        b = i1 - 1
+        while b >= a and not h[b] > 0.0:
+            b -= 1
+        lo[j] = a
+        hi[j] = b
+
+
+@njit(**_JIT)
+def _row_blocks(q, j0, j1, i0, i1, trim):
+    """The box's rows in runs ``(ja, jb, cc, cd)``, each stepping the columns cc .. cd-1 only (none: cc = cd).
+
+    Rows go in blocks of ``BLOCK``; a block steps the columns within two cells of the mass of its rows and of
+    the two rows on either side.  A cell farther from mass than that cannot change in a step whose Courant number
+    is at most 1, nor does a flux pass through its faces.  Neighbouring blocks join into one run where the run
+    over the union of their columns costs no more, counting each run's ``PREAMBLE``; so a grid wet throughout is
+    one run over every column, as it is with ``trim`` False."""
+    runs = np.empty((max(1, (j1 - j0 + BLOCK - 1) // BLOCK), 4), np.int64)
+    if not trim:
+        runs[0, 0], runs[0, 1], runs[0, 2], runs[0, 3] = j0, j1, i0, i1
+        return runs[:1]
+    lo = np.empty(q.shape[1], np.int64)
+    hi = np.empty(q.shape[1], np.int64)
+    _row_extents(q, j0, j1, i0, i1, lo, hi)
+    n = 0
+    for ja in range(j0, j1, BLOCK):
+        jb = min(j1, ja + BLOCK)
+        a = i1
+        b = i0 - 1
+        for r in range(max(j0, ja - 2), min(j1, jb + 2)):
+            if hi[r] >= lo[r]:
+                a = min(a, lo[r])
+                b = max(b, hi[r])
+        cc = max(i0, a - 2) if b >= a else i0
+        cd = min(i1, b + 3) if b >= a else i0
+        if n > 0:
+            pa, pb, pc, pd = runs[n - 1, 0], runs[n - 1, 1], runs[n - 1, 2], runs[n - 1, 3]
+            if pd <= pc:                    # the run before steps nothing
+                uc, ud = cc, cd
+            elif cd <= cc:                  # this block steps nothing
+                uc, ud = pc, pd
+            else:
+                uc, ud = min(pc, cc), max(pd, cd)
+            apart = (pd - pc) * (pb - pa + PREAMBLE) + (cd - cc) * (jb - ja + PREAMBLE)
+            if (ud - uc) * (jb - pa + PREAMBLE) <= apart:
+                runs[n - 1, 1], runs[n - 1, 2], runs[n - 1, 3] = jb, uc, ud
+                continue
+        runs[n, 0], runs[n, 1], runs[n, 2], runs[n, 3] = ja, jb, cc, cd
+        n += 1
+    return runs[:n]
+
+
 @njit(parallel=True, **_JIT)
 def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, turb, h_dry, h_tol,
               h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse, tracer, strain_k,
@@ -747,31 +842,46 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
               upto=UPTO_ALL):
     """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
 
-    The box is cut into strips of TW columns and each strip into ``nthreads`` blocks of rows, one task each.
-    Writes the per-row statistics (the ``ST_*`` columns of :mod:`solver.state`, reduced over the strips into
+    The box's rows go in runs (:func:`_row_blocks`: blocks of ``BLOCK`` rows, each stepping only the columns
+    within two cells of its mass, joined where that costs no more), each run's rows in up to ``nthreads`` chunks,
+    and the columns in strips of TW; one task a chunk and strip.  On the USGS flume and the Kot avalanche the runs
+    step about two thirds of the box's cells (``docs/kernels.md``); a grid wet throughout is one run.  Writes the per-row statistics (the ``ST_*`` columns of :mod:`solver.state`, reduced over the strips into
     ``stats``) and the per-y-face ``max |S| L/A`` into ``rate_y[j0 .. j1]``; with
     ``strain_k > 0`` the new k into ``kap_out``; with ``keep_mass_flux`` the mass flux h v_n of every x face of the
     box into ``mfx[j, f]`` (face f between columns f-1 and f) and of every y face into ``mfy[f, i]``, for what
     carries its own fields with the flow (:mod:`solver.dilatancy`).  ``dt = 0`` computes only the rates (and
     ``qn = q``).  ``upto < UPTO_ALL`` stops every row after that stage, to time the stages (then nothing of the
     step's output is a result)."""
-    nrows = j1 - j0
     t0 = i0 // TW
     nt = (i1 - 1) // TW + 1 - t0
-    nchunk = max(1, min(nthreads, nrows))
-    per = (nrows + nchunk - 1) // nchunk
-    for task in prange(nt * nchunk):
-        t = t0 + task // nchunk
-        ch = task % nchunk
-        ca = max(i0, t * TW)
-        cb = min(i1, (t + 1) * TW)
-        ja = j0 + ch * per
-        jb = min(j1, ja + per)
-        if ja < jb:
-            _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, cb - ca, ja, jb, ch == 0, k_act, k_pass, mode, tanphi,
-                        sin_phi_int, visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
-                        curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx,
-                        mfy, upto)
+    runs = _row_blocks(q, j0, j1, i0, i1, not keep_mass_flux)
+    # the tasks: each run's rows in up to nthreads chunks, in each strip
+    tasks = np.empty((runs.shape[0] * max(1, nthreads) * nt, 7), np.int64)
+    ntask = 0
+    for r in range(runs.shape[0]):
+        ra, rb, rc, rd = runs[r, 0], runs[r, 1], runs[r, 2], runs[r, 3]
+        nchunk = max(1, min(nthreads, rb - ra))
+        per = (rb - ra + nchunk - 1) // nchunk
+        for ch in range(nchunk):
+            ja = ra + ch * per
+            jb = min(rb, ja + per)
+            if ja >= jb:
+                continue
+            for tt in range(nt):
+                t = t0 + tt
+                ca = max(i0, t * TW)
+                cb = min(i1, (t + 1) * TW)
+                cc = min(max(rc, ca), cb)
+                cd = max(min(rd, cb), cc)
+                tasks[ntask, 0], tasks[ntask, 1], tasks[ntask, 2], tasks[ntask, 3] = t, ca, cb, cc
+                tasks[ntask, 4], tasks[ntask, 5], tasks[ntask, 6] = cd, ja, jb
+                ntask += 1
+    for k in prange(ntask):
+        _strip_rows(q, qn, lam, kap, kap_out, St, tasks[k, 0], tasks[k, 1], tasks[k, 2] - tasks[k, 1], tasks[k, 3],
+                    tasks[k, 4] - tasks[k, 3], tasks[k, 5], tasks[k, 6], tasks[k, 5] == j0, k_act, k_pass, mode,
+                    tanphi, sin_phi_int, visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi,
+                    do_y, curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux,
+                    mfx, mfy, upto)
     _reduce_strips(stats_t, rate_y_t, t0, t0 + nt, j0, j1, do_y, stats, rate_y)
 
 

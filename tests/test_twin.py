@@ -139,6 +139,55 @@ def test_first_order_across_strips_and_threads(threads):
     _check_first_order(sc, mat, tracer=True, threads=threads)
 
 
+
+def _patchy_case():
+    """Three patches of mass far apart on a grid 40 rows deep and three strips wide, one against the open east
+    edge, so that the row sweep's blocks step different columns (``solver.row_sweep._row_blocks``)."""
+    ny, nx = 40, 2 * TW + 37
+    sc0, mat = _random_case(5, ny, nx, "switching")
+    rng = np.random.default_rng(9)
+    keep = np.zeros((ny, nx), bool)
+    keep[2:7, 10:41] = True
+    keep[20:34, 300:331] = True
+    keep[34:40, nx - 12:] = True
+    h = np.where(keep & ~sc0.walls, rng.uniform(0.01, 0.1, size=(ny, nx)), 0.0)
+    u, v = rng.normal(size=(ny, nx)), rng.normal(size=(ny, nx))
+    sc = Scene(sc0.terrain, h, walls=sc0.walls & ~keep, boundary={"x_lo": "wall", "x_hi": "open", "y_lo": "open",
+                                                                    "y_hi": "wall"}, velocity=(u, v))
+    return sc, mat
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_first_order_stepping_only_near_the_mass(threads):
+    """The row sweep steps each block of rows over the columns near its mass and copies the rest: on patches of
+    mass far apart it steps under half the box, and the step is still the twin's, statistics included."""
+    from solver.row_sweep import _row_blocks
+
+    sc, mat = _patchy_case()
+    runs = _row_blocks(sc.depth[None], 0, sc.depth.shape[0], 0, sc.depth.shape[1], True)
+    stepped = sum((jb - ja) * (cd - cc) for ja, jb, cc, cd in runs)
+    assert len(runs) > 1 and stepped < 0.5 * sc.depth.size
+    _check_first_order(sc, mat, tracer=True, threads=threads)
+
+
+def test_stepping_only_near_the_mass_changes_no_bit():
+    """The same step over the whole box (a stepper that keeps the mass fluxes steps every column) gives the same
+    state, k, rates and statistics bit for bit."""
+    sc, mat0 = _patchy_case()
+    mat = dataclasses.replace(mat0, k_strain=0.05, rheology="mixture")
+    out = []
+    for whole in (False, True):
+        setup, state = _prepare(sc, mat, 1, True, np.random.default_rng(5).uniform(0.8, 4.0, sc.depth.shape), 2e-3)
+        stepper = FirstOrder(setup, state, keep_mass_flux=whole)
+        box = (0, setup.shape[0], 0, setup.shape[1])
+        rate = stepper.rate(box)
+        res = stepper.advance(box, 0.8 / rate)
+        out.append((stepper.qn.copy(), stepper.kap_next.copy(), stepper.stats.copy(), stepper.rate_y.copy(), res))
+    (qa, ka, sa, ya, ra), (qb, kb, sb, yb, rb) = out
+    assert ra == rb
+    for a, b in ((qa, qb), (ka, kb), (sa, sb), (ya, yb)):
+        np.testing.assert_array_equal(a, b)
+
 def test_first_order_on_a_moving_grid_with_a_few_resting_cells():
     """The row sweep decides the static hold only in chunks of faces that touch a fluid cell at rest
     (``solver.row_sweep._faces``); the random cases above are half at rest and a third dry, so only their
