@@ -465,16 +465,20 @@ def test_second_order_update_loop_is_vectorised(update_asm, name):
     tracer into the new state, when the neighbours were read at indices chosen by a select (LLVM cannot bound
     them), and when the friction's loads sat under the run's switches (LLVM's cost model then kept the loop
     scalar)."""
-    rec = update_asm[name]
-    assert rec, f"muscl.{name} was never compiled by the update"
+    assert update_asm[name], f"muscl.{name} was never compiled by the update"
+    _assert_vectorised_with_copy(update_asm[name], update_asm["update"], f"muscl.{name}", "update's")
 
+
+def _assert_vectorised_with_copy(rec, caller_asm, name, caller) -> None:
+    """The loop's own compile of each signature in ``rec`` and its copy in the caller's module assembly
+    (``caller_asm``) both have packed double arithmetic or compares."""
     counts = [packed_arithmetic_or_compares(a) for a in own_code(rec)]
     assert all(n >= MIN_PACKED for n in counts), (
-        f"muscl.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")
-    in_update = function_bodies("".join(update_asm["update"]))
-    copies = [packed_arithmetic_or_compares(in_update.get(symbol, "")) for _, symbol in rec]
+        f"{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")
+    in_caller = function_bodies("".join(caller_asm))
+    copies = [packed_arithmetic_or_compares(in_caller.get(symbol, "")) for _, symbol in rec]
     assert all(n >= MIN_PACKED for n in copies), (
-        f"muscl.{name}'s copy in update's module is not vectorised: {copies} packed instructions")
+        f"{name}'s copy in {caller} module is not vectorised: {copies} packed instructions")
 
 
 # The vector passes of the second-order faces, holds and coefficients (`solver.muscl`): each cell's face states, the
@@ -567,12 +571,5 @@ def test_pore_pressure_loop_is_vectorised(pore_asm, name):
     """The snout flags' loop is packed double arithmetic or compares in its own compile and in its copy in the
     caller's module.  Written with branches and signed indices (numba's negative-index test), it was scalar and
     took 14.5 ns a cell on the throughput study's grid wet throughout, against 3.5 (``docs/kernels.md``)."""
-    rec = pore_asm[name]
-    assert rec, f"pore_pressure.{name} was never compiled"
-    counts = [packed_arithmetic_or_compares(a) for a in own_code(rec)]
-    assert all(n >= MIN_PACKED for n in counts), (
-        f"pore_pressure.{name} did not vectorise in its own compile: {counts} packed ymm/zmm double instructions")
-    in_callers = function_bodies("".join(pore_asm["callers"]))
-    copies = [packed_arithmetic_or_compares(in_callers.get(symbol, "")) for _, symbol in rec]
-    assert all(n >= MIN_PACKED for n in copies), (
-        f"pore_pressure.{name}'s copy in its caller's module is not vectorised: {copies} packed instructions")
+    assert pore_asm[name], f"pore_pressure.{name} was never compiled"
+    _assert_vectorised_with_copy(pore_asm[name], pore_asm["callers"], f"pore_pressure.{name}", "its caller's")
