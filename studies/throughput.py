@@ -21,10 +21,11 @@ numba (:func:`bare_hll_step`), and beside the memory roof: the machine's bandwid
 cell update must move (:func:`bytes_per_update`).  A line gives the floor of a first-order face pass: the Riemann
 solver alone over a contiguous row (:func:`riemann_ns`).  A fourth table gives where a first-order step's time goes:
 the step cut after each of its stages (:func:`stage_costs`).  A line then gives what a 16x larger dry margin costs
-(the active box skips dry cells).  The rates are whole runs of ``simulate``: they include the first step's extra
-sweep for its wave speeds, steps redone for the CFL bound and the copy of each new state.  Ratios are computed
-within this run only; the host drifts 15-20 % between runs.  The study says whether it compiled the first-order step
-or loaded it from numba's cache, since the two run different copies of the machine code (:func:`kernel_origin`).
+(the active box skips dry cells), and one the rates of a real scene, the USGS flume (:func:`real_scene_rates`).  The
+rates are whole runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone
+for the CFL bound and the copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 %
+between runs.  The study says whether it compiled the first-order step or loaded it from numba's cache, since the
+two run different copies of the machine code (:func:`kernel_origin`).
 """
 
 from __future__ import annotations
@@ -328,6 +329,22 @@ def margin_cost(repeat: int):
     return ws, wb, whole / wb
 
 
+def real_scene_rates(repeat: int) -> tuple[tuple[int, int], float, int, float, float]:
+    """The USGS flume at the paper's 0.25 m with the paper's closure, run to rest on one thread: (grid shape,
+    median wall s, steps, active-box cell updates per second, whole-grid cell updates per second).  The box is the
+    rectangle around the mass; within it the first-order sweep steps only the columns near the mass
+    (:func:`solver.row_sweep._row_blocks`), so both rates count cells the sweep copied rather than stepped."""
+    from .experiments import EXPERIMENTS
+
+    numba.set_num_threads(1)
+    e = EXPERIMENTS["usgs_flume_unconfined"]
+    scene = e.scene()
+    runs = [simulate(scene, e.material, e.t_end, pore_pressure=e.pore_pressure) for _ in range(repeat)]
+    wall = float(np.median([r.wall_time for r in runs]))
+    r = runs[-1]
+    return scene.depth.shape, wall, r.steps, r.cell_updates / wall, scene.depth.size * r.steps / wall
+
+
 def numpy_rate(n, steps, repeat) -> float:
     scene, mat = wet_scene(n)
     p = make_setup(scene, mat, 1)
@@ -432,6 +449,10 @@ def main(argv=None):
     print(f"\ndry margin, one thread, first order: a release on 100 x 50 cells {ws * 1e3:.1f} ms, the same with a 16x "
           f"larger dry margin (400 x 200) {wb * 1e3:.1f} ms ({wb / ws:.2f}x); effective rate of the big grid "
           f"{eff / 1e6:.0f} M whole-grid cell updates/s")
+    (ny, nx), wall, steps, box_rate, grid_rate = real_scene_rates(a.repeat)
+    print(f"a real scene, one thread: the USGS flume at 0.25 m ({ny} x {nx} cells) with the paper's closure, to rest "
+          f"in {steps} steps, {wall:.2f} s (median of {a.repeat}); {box_rate / 1e6:.1f} M active-box and "
+          f"{grid_rate / 1e6:.0f} M whole-grid cell updates/s")
     numba.set_num_threads(allt)
     print("\npore-pressure models, one thread, first order: million cell updates per second of the whole run, and "
           "the model's own kernels alone (ns per cell update)")
