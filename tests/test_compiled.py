@@ -417,11 +417,11 @@ def test_detector_sees_scalar_code(kernel_asm, name):
 UPDATE_LOOPS = ("_balance_row", "_shear_row", "_contact_row", "_friction_row", "_any_too_fast", "_start_speed_row",
                 "_limit_row", "_row_stats")
 
-# The tail of the scripts below: each function of `solver.muscl` named on the command line, its module's assembly and
-# symbol per signature, into the script's `out`, printed as JSON.
+# The tail of the scripts below: each function of the script's `module` named on the command line, its module's
+# assembly and symbol per signature, into the script's `out`, printed as JSON.
 _DUMP_NAMED = textwrap.dedent('''
     for name in sys.argv[1:]:
-        d = getattr(muscl, name)
+        d = getattr(module, name)
         out[name] = [(d.inspect_asm(s), d.overloads[s].fndesc.mangled_name) for s in d.signatures]
     print(json.dumps(out))
 ''')
@@ -445,7 +445,7 @@ UPDATE_ASM_SCRIPT = textwrap.dedent('''
     stepper._update(state.q, state.q, stepper.qs, 0.0, 1e-4, (0, 6, 0, 12), True, True, False)
     stepper._update(state.q, state.q, stepper.qs, 0.5, 1e-4, (0, 6, 0, 12), True)
     u = muscl.update
-    out = {"update": [u.inspect_asm(s) for s in u.signatures]}
+    module, out = muscl, {"update": [u.inspect_asm(s) for s in u.signatures]}
 ''') + _DUMP_NAMED
 
 
@@ -515,7 +515,7 @@ FACE_ASM_SCRIPT = textwrap.dedent('''
                             11)
     muscl._k_row(P[j], P[j - 1], P[j + 1], state.kap[j], p.kg[j], setup.h_dry, setup.k_act, setup.k_pass, 1.0,
                  setup.k_strain, 1e-4, 1, 10, 1, 1)
-    out = {}
+    module, out = muscl, {}
 ''') + _DUMP_NAMED
 
 
@@ -545,18 +545,16 @@ PORE_LOOPS = ("_snout_span",)
 PORE_ASM_SCRIPT = textwrap.dedent('''
     import json, sys
     import numpy as np
-    from solver import PorePressure, Terrain
-    from solver import pore_pressure as muscl   # the name _DUMP_NAMED reads
+    from solver import Terrain, pore_pressure
 
     t = Terrain.plane(slope_deg=35.0, nx=12, ny=6, dx=0.01)
     rng = np.random.default_rng(0)
     q = np.zeros((4, 6, 12))
     q[0] = rng.uniform(0.0, 0.02, (6, 12))
-    q[1], q[3] = q[0] * rng.normal(size=(6, 12)), 0.5 * q[0]
-    snout, lam = np.zeros((6, 12), np.uint8), np.zeros((6, 12))
-    muscl.snout_flags(q, np.zeros((6, 12), np.uint8), t.fx, t.fy, 1e-4, 1e-3, 0.0, 0, 6, 0, 12, snout)
-    muscl.relax(q, lam, snout, 0.4, 1e-4, 1e-2, 2.5, 1e-3, 1e-4, True, 0, 6, 0, 12)
-    out = {"callers": [a for d in (muscl.snout_flags, muscl.relax) for a in (d.inspect_asm(s) for s in d.signatures)]}
+    q[1] = q[0] * rng.normal(size=(6, 12))
+    flags = pore_pressure.snout_flags
+    flags(q, np.zeros((6, 12), np.uint8), t.fx, t.fy, 1e-4, 1e-3, 0.0, 0, 6, 0, 12, np.zeros((6, 12), np.uint8))
+    module, out = pore_pressure, {"callers": [flags.inspect_asm(s) for s in flags.signatures]}
 ''') + _DUMP_NAMED
 
 
