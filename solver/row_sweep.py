@@ -16,6 +16,9 @@ primitives, two rows of coefficients and two rows of y-face fluxes, and per grid
 4. updates row j, sources included (three loops over the row: the flux balance with gravity, transverse shear,
    the resistances), and reduces its statistics.
 
+Each row steps only the columns near the mass, and gathers and takes the coefficients of only the columns its
+stages read (:func:`_row_ranges`); the other columns of the box are copied.
+
 Layout, which is what makes the loops vectorise: the columns are cut into strips of ``TW`` cells, and every
 scratch row of a strip, as well as every row of the static fields (gravity, curvature, areas, wall flag, face
 lengths and distances, packed once per run by :func:`pack_static` with the neighbouring columns as ghosts), is a
@@ -657,20 +660,30 @@ def _keep_y(G, g, la, mt, ca, jf, mfy):
         mfy[jf, _u(ca + n)] = G[_u(g + FH * W + la + n)]
 
 
+@njit(inline="always", **_JIT)
+def _clip(rng, n, f, ca, cb):
+    """Columns ``rng[n, f] .. rng[n, f + 1] - 1`` clipped to the strip's box columns ``ca .. cb - 1``: (first,
+    count)."""
+    c = min(max(rng[n, f], ca), cb)
+    return c, max(min(rng[n, f + 1], cb), c) - c
+
+
 @njit(**_JIT)
-def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, cc, mc, ja, jb, first, k_act, k_pass, mode, tanphi,
+def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, rng, rbase, ja, jb, first, k_act, k_pass, mode, tanphi,
                 sin_phi_int, visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y,
                 curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux, mfx, mfy,
                 upto):
-    """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row), of
-    which the columns cc .. cc+mc-1 are stepped; each row stops after stage ``upto`` (``UPTO_*``).
+    """Rows ja .. jb-1 of the box columns ca .. ca+mt-1 of strip t (``first``: ja is the box's first row); each row
+    stops after stage ``upto`` (``UPTO_*``).
 
-    The columns outside cc .. cc+mc-1 hold no mass within two cells of these rows (:func:`_row_blocks`), so the
-    step would leave them as they are: they are copied (:func:`_outside_row`), and the row's statistics run over
-    all the box columns, as if they had been stepped."""
+    Row r steps the columns ``rng[r - rbase, U0:U0+2]`` and gathers and takes the coefficients of the wider ones
+    its neighbours' stages need (:func:`_row_ranges`).  The box columns it does not step hold no mass within two
+    cells, so the step would leave them as they are: they are copied (:func:`_outside_row`), and the row's
+    statistics run over all the box columns, as if they had been stepped."""
     ny, nx = q.shape[1], q.shape[2]
+    cb = ca + mt
     la = ca - t * TW + 2
-    lc = cc - t * TW + 2
+    dl = la - ca                    # local column = grid column + dl
     c_fac = max(1.0, k_pass)
     kfix = k_act if mode == MODE_ACTIVE else (k_pass if mode == MODE_PASSIVE else 1.0)
     R = np.empty(4 * NRING * W)
@@ -679,33 +692,37 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, cc, mc, ja, jb, first, 
     G = np.zeros(2 * NFLUX * W)
     O = np.empty(5 * W)
     for jr in range(ja - 2, ja + 2):
-        _gather_row(q, lam, kap, St, t, jr, cc, lc, mc, h_dry, c_fac, tracer, R, jr % 4)
+        gc, gm = _clip(rng, jr - rbase, G0, ca, cb)
+        _gather_row(q, lam, kap, St, t, jr, gc, gc + dl, gm, h_dry, c_fac, tracer, R, jr % 4)
     for jr in range(ja - 1, ja + 1):
-        _coefficients_row(R, K, St, t, ny, jr % 4, (jr - 1) % 4, (jr + 1) % 4, jr % 2, jr, lc, mc, k_act,
+        kc, km = _clip(rng, jr - rbase, K0, ca, cb)
+        _coefficients_row(R, K, St, t, ny, jr % 4, (jr - 1) % 4, (jr + 1) % 4, jr % 2, jr, kc + dl, km, k_act,
                           k_pass, mode, h_dry, strain_k, dt_prev)
     if do_y:
-        r = _y_faces(R, K, St, t, ny, ja, lc, mc, open_y_lo, open_y_hi, tanphi, h_dry, G, (ja % 2) * NFLUX * W)
+        yc, ym = _clip(rng, ja - rbase, Y0, ca, cb)
+        r = _y_faces(R, K, St, t, ny, ja, yc + dl, ym, open_y_lo, open_y_hi, tanphi, h_dry, G, (ja % 2) * NFLUX * W)
         if first:
             rate_y_t[t, ja] = r
         if keep_mass_flux:
-            _keep_y(G, (ja % 2) * NFLUX * W, lc, mc, cc, ja, mfy)
-    x_lo = cc == 0 and open_x_lo
-    x_hi = cc + mc == nx and open_x_hi
+            _keep_y(G, (ja % 2) * NFLUX * W, yc + dl, ym, yc, ja, mfy)
     for j in range(ja, jb):
-        _gather_row(q, lam, kap, St, t, j + 2, cc, lc, mc, h_dry, c_fac, tracer, R, (j + 2) % 4)
+        gc, gm = _clip(rng, j + 2 - rbase, G0, ca, cb)
+        _gather_row(q, lam, kap, St, t, j + 2, gc, gc + dl, gm, h_dry, c_fac, tracer, R, (j + 2) % 4)
         if upto < UPTO_COEFFICIENTS:
             continue
-        _coefficients_row(R, K, St, t, ny, (j + 1) % 4, j % 4, (j + 2) % 4, (j + 1) % 2, j + 1, lc, mc, k_act,
+        kc, km = _clip(rng, j + 1 - rbase, K0, ca, cb)
+        _coefficients_row(R, K, St, t, ny, (j + 1) % 4, j % 4, (j + 2) % 4, (j + 1) % 2, j + 1, kc + dl, km, k_act,
                           k_pass, mode, h_dry, strain_k, dt_prev)
         gS = (j % 2) * NFLUX * W
         gN = ((j + 1) % 2) * NFLUX * W
         if upto < UPTO_Y_FACES:
             continue
         if do_y:
-            rate_y_t[t, j + 1] = _y_faces(R, K, St, t, ny, j + 1, lc, mc, open_y_lo, open_y_hi, tanphi, h_dry, G,
-                                          gN)
+            yc, ym = _clip(rng, j + 1 - rbase, Y0, ca, cb)
+            rate_y_t[t, j + 1] = _y_faces(R, K, St, t, ny, j + 1, yc + dl, ym, open_y_lo, open_y_hi, tanphi, h_dry,
+                                          G, gN)
             if keep_mass_flux:
-                _keep_y(G, gN, lc, mc, cc, j + 1, mfy)
+                _keep_y(G, gN, yc + dl, ym, yc, j + 1, mfy)
         sC = j % 4
         kC = j % 2
         r0 = sC * NRING * W
@@ -713,15 +730,22 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, cc, mc, ja, jb, first, 
         sb = _srow(t, ny, j)
         if upto < UPTO_X_FACES:
             continue
-        _faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, lc - 1, 1,
-               mc + 1, tanphi, h_dry, Y)
-        _fix_faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, lc - 1, 1,
-                   mc + 1, x_lo, x_hi, False, tanphi, h_dry, Y)
+        cc, mc = _clip(rng, j - rbase, U0, ca, cb)
+        lc = cc + dl
+        # a row that steps nothing has no face of its own to compute: its faces are dry on both sides
+        x_lo = mc > 0 and cc == 0 and open_x_lo
+        x_hi = mc > 0 and cc + mc == nx and open_x_hi
         st = stats_t[t, j]
-        st[ST_RATE_X] = _row_max(Y[FS * W + lc - 1:FS * W + lc + mc])
-        if keep_mass_flux:
-            for n in range(mc + 1):         # local face lc - 1 + n is grid x face cc + n
-                mfx[j, _u(cc + n)] = Y[_u(FH * W + lc - 1 + n)]
+        st[ST_RATE_X] = 0.0
+        if mc > 0:
+            _faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W, lc - 1, 1,
+                   mc + 1, tanphi, h_dry, Y)
+            _fix_faces(R, K, St, r0, r0, k0, k0, sb, sb, R_U * W, R_V * W, S_LENW * W, S_DISTW * W, S_GX * W,
+                       lc - 1, 1, mc + 1, x_lo, x_hi, False, tanphi, h_dry, Y)
+            st[ST_RATE_X] = _row_max(Y[FS * W + lc - 1:FS * W + lc + mc])
+            if keep_mass_flux:
+                for n in range(mc + 1):         # local face lc - 1 + n is grid x face cc + n
+                    mfx[j, _u(cc + n)] = Y[_u(FH * W + lc - 1 + n)]
         if upto < UPTO_UPDATE:
             continue
         _update_row(R, K, St, Y, G, gS, gN, (j - 1) % 4, sC, (j + 1) % 4, kC, sb, _srow(t, ny, j + 1), lc, mc, dt,
@@ -754,7 +778,6 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, cc, mc, ja, jb, first, 
 def _outside_row(q, j, c0, l0, n, R, r0, O, K, k0, kfix):
     """Columns c0 .. c0+n-1 of row j (local l0 ..), which the step leaves as they are: their state into ``O``,
     their depth into the ring slot at ``r0`` (the statistics compare the two) and k = ``kfix``, a dry cell's."""
-    tracer = q.shape[0] > HL
     for m in range(n):
         c = _u(l0 + m)
         i = _u(c0 + m)
@@ -762,16 +785,20 @@ def _outside_row(q, j, c0, l0, n, R, r0, O, K, k0, kfix):
         O[c] = h
         O[_u(W) + c] = q[HU, j, i]
         O[_u(2 * W) + c] = q[HV, j, i]
-        O[_u(3 * W) + c] = q[HL, j, i] if tracer else 0.0
+        O[_u(3 * W) + c] = q[HL, j, i]           # the state always has the row; only a tracer run reads it
         O[_u(4 * W) + c] = 0.0
         R[_u(r0 + R_H * W) + c] = h
         K[_u(k0 + K_K * W) + c] = kfix
 
 
-# rows in a block of the sweep: a block steps only the columns within two cells of the mass of its rows
-BLOCK = 16
-# what a task's first rows cost (the ring's rows it gathers before its first update), in rows of its columns
-PREAMBLE = 3
+# how far a row's stepped columns reach around the mass: the columns within REACH cells of the mass of the rows
+# within REACH rows
+REACH = 2
+# columns of a row's entry in the ranges of _row_ranges: what it steps (U), the core of its coefficients (K) and
+# of its gather (G), and the y faces below it (Y), each a pair (first, end)
+U0, K0, G0, Y0 = 0, 2, 4, 6
+# what a row costs beside its stepped columns, in columns, when the rows are shared out among threads
+ROW_COST = 16
 
 
 @njit(parallel=True, **_JIT)
@@ -791,48 +818,87 @@ def _row_extents(q, j0, j1, i0, i1, lo, hi):
         hi[j] = b
 
 
-@njit(**_JIT)
-def _row_blocks(q, j0, j1, i0, i1, trim):
-    """The box's rows in runs ``(ja, jb, cc, cd)``, each stepping the columns cc .. cd-1 only (none: cc = cd).
+@njit(inline="always", **_JIT)
+def _hull(rng, n, f, m, lo, hi):
+    """The union (first, end) of the range ``(lo, hi)`` and that at column f of row n of ``rng`` (m rows; an
+    empty range has first >= end and adds nothing; a row outside 0 .. m-1 is empty)."""
+    if 0 <= n < m and rng[n, f] < rng[n, f + 1]:
+        if lo < hi:
+            return min(lo, rng[n, f]), max(hi, rng[n, f + 1])
+        return rng[n, f], rng[n, f + 1]
+    return lo, hi
 
-    Rows go in blocks of ``BLOCK``; a block steps the columns within two cells of the mass of its rows and of
-    the two rows on either side.  A cell farther from mass than that cannot change in a step whose Courant number
-    is at most 1, nor does a flux pass through its faces.  Neighbouring blocks join into one run where the run
-    over the union of their columns costs no more, counting each run's ``PREAMBLE``; so a grid wet throughout is
-    one run over every column, as it is with ``trim`` False."""
-    runs = np.empty((max(1, (j1 - j0 + BLOCK - 1) // BLOCK), 4), np.int64)
-    if not trim:
-        runs[0, 0], runs[0, 1], runs[0, 2], runs[0, 3] = j0, j1, i0, i1
-        return runs[:1]
+
+@njit(**_JIT)
+def _row_ranges(q, j0, j1, i0, i1, trim):
+    """The columns that each row of the box steps, and the wider ones its stages need: row ``j0 - 2 + n`` (from
+    j0 - 2 to j1 + 1, the rows the sweep gathers) in ``rng[n]``, as pairs (first, end) at
+
+    - ``U0``: the columns it steps, those within ``REACH`` cells of the mass of the rows within ``REACH`` rows
+      (none outside the box; every box column with ``trim`` False).  A cell farther from mass than one cell cannot
+      change in a step whose Courant number is at most 1, nor does a flux pass through its faces;
+    - ``Y0``: the y faces below it, the union of the rows' U on either side of them;
+    - ``K0``: the core of its coefficients, the union of U of the rows r-1 .. r+1: they are computed one column
+      further out, which the x faces of U need, and the y faces on either side lie inside;
+    - ``G0``: the core of its gather, the union of K of the rows r-1 .. r+1: the gather reads two columns further
+      out, which the coefficients of K need, and the rows above and below need the velocities of their K.
+
+    An empty range is ``(i0, i0)``.  A grid wet throughout steps every column of every row, as with ``trim``
+    False."""
+    m = j1 - j0 + 4
+    rng = np.empty((m, 8), np.int64)
     lo = np.empty(q.shape[1], np.int64)
     hi = np.empty(q.shape[1], np.int64)
-    _row_extents(q, j0, j1, i0, i1, lo, hi)
-    n = 0
-    for ja in range(j0, j1, BLOCK):
-        jb = min(j1, ja + BLOCK)
-        a = i1
-        b = i0 - 1
-        for r in range(max(j0, ja - 2), min(j1, jb + 2)):
-            if hi[r] >= lo[r]:
-                a = min(a, lo[r])
-                b = max(b, hi[r])
-        cc = max(i0, a - 2) if b >= a else i0
-        cd = min(i1, b + 3) if b >= a else i0
-        if n > 0:
-            pa, pb, pc, pd = runs[n - 1, 0], runs[n - 1, 1], runs[n - 1, 2], runs[n - 1, 3]
-            if pd <= pc:                    # the run before steps nothing
-                uc, ud = cc, cd
-            elif cd <= cc:                  # this block steps nothing
-                uc, ud = pc, pd
+    if trim:
+        _row_extents(q, j0, j1, i0, i1, lo, hi)
+    for n in range(m):
+        r = j0 - 2 + n
+        a, b = i1, i0
+        if j0 <= r < j1:
+            if not trim:
+                a, b = i0, i1
             else:
-                uc, ud = min(pc, cc), max(pd, cd)
-            apart = (pd - pc) * (pb - pa + PREAMBLE) + (cd - cc) * (jb - ja + PREAMBLE)
-            if (ud - uc) * (jb - pa + PREAMBLE) <= apart:
-                runs[n - 1, 1], runs[n - 1, 2], runs[n - 1, 3] = jb, uc, ud
-                continue
-        runs[n, 0], runs[n, 1], runs[n, 2], runs[n, 3] = ja, jb, cc, cd
-        n += 1
-    return runs[:n]
+                for s in range(max(j0, r - REACH), min(j1, r + REACH + 1)):
+                    if hi[s] >= lo[s]:
+                        a = min(a, lo[s])
+                        b = max(b, hi[s] + 1)
+                if a < b:
+                    a, b = max(i0, a - REACH), min(i1, b + REACH)
+        rng[n, U0], rng[n, U0 + 1] = a, b
+    for n in range(m):
+        a, b = _hull(rng, n - 1, U0, m, rng[n, U0], rng[n, U0 + 1])
+        rng[n, Y0], rng[n, Y0 + 1] = a, b
+        a, b = _hull(rng, n + 1, U0, m, a, b)
+        rng[n, K0], rng[n, K0 + 1] = a, b
+    for n in range(m):
+        a, b = _hull(rng, n - 1, K0, m, rng[n, K0], rng[n, K0 + 1])
+        a, b = _hull(rng, n + 1, K0, m, a, b)
+        rng[n, G0], rng[n, G0 + 1] = a, b
+    for n in range(m):
+        for f in (U0, Y0, K0, G0):
+            if rng[n, f] >= rng[n, f + 1]:
+                rng[n, f], rng[n, f + 1] = i0, i0
+    return rng
+
+
+@njit(**_JIT)
+def _row_chunks(rng, j0, j1, nchunk):
+    """Row bounds of up to ``nchunk`` chunks of the box's rows, one a thread, that cost about the same: a row
+    costs its stepped columns and ``ROW_COST`` more."""
+    total = 0
+    for j in range(j0, j1):
+        total += rng[j - j0 + 2, U0 + 1] - rng[j - j0 + 2, U0] + ROW_COST
+    bounds = np.empty(nchunk + 1, np.int64)
+    bounds[0] = j0
+    k = 1
+    acc = 0
+    for j in range(j0, j1):
+        acc += rng[j - j0 + 2, U0 + 1] - rng[j - j0 + 2, U0] + ROW_COST
+        if k < nchunk and acc * nchunk >= k * total and j + 1 < j1:
+            bounds[k] = j + 1
+            k += 1
+    bounds[k] = j1
+    return bounds[:k + 1]
 
 
 @njit(parallel=True, **_JIT)
@@ -842,10 +908,10 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
               upto=UPTO_ALL):
     """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
 
-    The box's rows go in runs (:func:`_row_blocks`: blocks of ``BLOCK`` rows, each stepping only the columns
-    within two cells of its mass, joined where that costs no more), each run's rows in up to ``nthreads`` chunks,
-    and the columns in strips of TW; one task a chunk and strip.  On the USGS flume and the Kot avalanche the runs
-    step about two thirds of the box's cells (``docs/kernels.md``); a grid wet throughout is one run.  Writes the per-row statistics (the ``ST_*`` columns of :mod:`solver.state`, reduced over the strips into
+    Each row steps only the columns near the mass (:func:`_row_ranges`); the box's rows go in up to ``nthreads``
+    chunks of about equal cost (:func:`_row_chunks`) and the columns in strips of TW, one task a chunk and strip.
+    On the USGS flume and the Kot avalanche the rows step under half of the box's cells (``docs/kernels.md``); a
+    grid wet throughout steps every cell.  Writes the per-row statistics (the ``ST_*`` columns of :mod:`solver.state`, reduced over the strips into
     ``stats``) and the per-y-face ``max |S| L/A`` into ``rate_y[j0 .. j1]``; with
     ``strain_k > 0`` the new k into ``kap_out``; with ``keep_mass_flux`` the mass flux h v_n of every x face of the
     box into ``mfx[j, f]`` (face f between columns f-1 and f) and of every y face into ``mfy[f, i]``, for what
@@ -854,31 +920,16 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
     step's output is a result)."""
     t0 = i0 // TW
     nt = (i1 - 1) // TW + 1 - t0
-    runs = _row_blocks(q, j0, j1, i0, i1, not keep_mass_flux)
-    # the tasks: each run's rows in up to nthreads chunks, in each strip
-    tasks = np.empty((runs.shape[0] * max(1, nthreads) * nt, 7), np.int64)
-    ntask = 0
-    for r in range(runs.shape[0]):
-        ra, rb, rc, rd = runs[r, 0], runs[r, 1], runs[r, 2], runs[r, 3]
-        nchunk = max(1, min(nthreads, rb - ra))
-        per = (rb - ra + nchunk - 1) // nchunk
-        for ch in range(nchunk):
-            ja = ra + ch * per
-            jb = min(rb, ja + per)
-            if ja >= jb:
-                continue
-            for tt in range(nt):
-                t = t0 + tt
-                ca = max(i0, t * TW)
-                cb = min(i1, (t + 1) * TW)
-                cc = min(max(rc, ca), cb)
-                cd = max(min(rd, cb), cc)
-                tasks[ntask, 0], tasks[ntask, 1], tasks[ntask, 2], tasks[ntask, 3] = t, ca, cb, cc
-                tasks[ntask, 4], tasks[ntask, 5], tasks[ntask, 6] = cd, ja, jb
-                ntask += 1
-    for k in prange(ntask):
-        _strip_rows(q, qn, lam, kap, kap_out, St, tasks[k, 0], tasks[k, 1], tasks[k, 2] - tasks[k, 1], tasks[k, 3],
-                    tasks[k, 4] - tasks[k, 3], tasks[k, 5], tasks[k, 6], tasks[k, 5] == j0, k_act, k_pass, mode,
+    rng = _row_ranges(q, j0, j1, i0, i1, not keep_mass_flux)
+    bounds = _row_chunks(rng, j0, j1, max(1, min(nthreads, j1 - j0)))
+    nchunk = bounds.shape[0] - 1
+    for k in prange(nchunk * nt):
+        ch, tt = k // nt, k % nt
+        t = t0 + tt
+        ca = max(i0, t * TW)
+        cb = min(i1, (t + 1) * TW)
+        ja, jb = bounds[ch], bounds[ch + 1]
+        _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, cb - ca, rng, j0 - 2, ja, jb, ja == j0, k_act, k_pass, mode,
                     tanphi, sin_phi_int, visc, turb, h_dry, h_tol, h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi,
                     do_y, curvature, transverse, tracer, strain_k, dt_prev, dt, stats_t, rate_y_t, keep_mass_flux,
                     mfx, mfy, upto)

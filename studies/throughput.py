@@ -333,7 +333,7 @@ def real_scene_rates(repeat: int) -> tuple[tuple[int, int], float, int, float, f
     """The USGS flume at the paper's 0.25 m with the paper's closure, run to rest on one thread: (grid shape,
     median wall s, steps, active-box cell updates per second, whole-grid cell updates per second).  The box is the
     rectangle around the mass; within it the first-order sweep steps only the columns near the mass
-    (:func:`solver.row_sweep._row_blocks`), so both rates count cells the sweep copied rather than stepped."""
+    (:func:`solver.row_sweep._row_ranges`), so both rates count cells the sweep copied rather than stepped."""
     from .experiments import EXPERIMENTS
 
     numba.set_num_threads(1)

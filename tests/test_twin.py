@@ -141,8 +141,9 @@ def test_first_order_across_strips_and_threads(threads):
 
 
 def _patchy_case():
-    """Three patches of mass far apart on a grid 40 rows deep and three strips wide, one against the open east
-    edge, so that the row sweep's blocks step different columns (``solver.row_sweep._row_blocks``)."""
+    """Patches of mass far apart on a grid 40 rows deep and three strips wide: three blocks, one against the open
+    east edge, and a diagonal streak across the boundary of the first two strips, so that the rows of the row
+    sweep step different columns, and neighbouring rows different ones (``solver.row_sweep._row_ranges``)."""
     ny, nx = 40, 2 * TW + 37
     sc0, mat = _random_case(5, ny, nx, "switching")
     rng = np.random.default_rng(9)
@@ -150,6 +151,8 @@ def _patchy_case():
     keep[2:7, 10:41] = True
     keep[20:34, 300:331] = True
     keep[34:40, nx - 12:] = True
+    for j in range(8, 20):                          # one to three columns further east a row
+        keep[j, 236 + 2 * (j - 8) + (j % 2):244 + 2 * (j - 8) + (j % 2)] = True
     h = np.where(keep & ~sc0.walls, rng.uniform(0.01, 0.1, size=(ny, nx)), 0.0)
     u, v = rng.normal(size=(ny, nx)), rng.normal(size=(ny, nx))
     sc = Scene(sc0.terrain, h, walls=sc0.walls & ~keep, boundary={"x_lo": "wall", "x_hi": "open", "y_lo": "open",
@@ -159,14 +162,17 @@ def _patchy_case():
 
 @pytest.mark.parametrize("threads", [1, 2])
 def test_first_order_stepping_only_near_the_mass(threads):
-    """The row sweep steps each block of rows over the columns near its mass and copies the rest: on patches of
-    mass far apart it steps under half the box, and the step is still the twin's, statistics included."""
-    from solver.row_sweep import _row_blocks
+    """The row sweep steps each row over the columns near its mass and copies the rest: on patches of mass far
+    apart it steps under a fifth of the box, neighbouring rows step different columns, and the step is still the
+    twin's, statistics included."""
+    from solver.row_sweep import U0, _row_ranges
 
     sc, mat = _patchy_case()
-    runs = _row_blocks(sc.depth[None], 0, sc.depth.shape[0], 0, sc.depth.shape[1], True)
-    stepped = sum((jb - ja) * (cd - cc) for ja, jb, cc, cd in runs)
-    assert len(runs) > 1 and stepped < 0.5 * sc.depth.size
+    ny, nx = sc.depth.shape
+    rng = _row_ranges(sc.depth[None], 0, ny, 0, nx, True)[2:ny + 2]
+    width = rng[:, U0 + 1] - rng[:, U0]
+    assert width.sum() < 0.2 * sc.depth.size
+    assert np.count_nonzero(np.diff(rng[:, U0]) != 0) > 10
     _check_first_order(sc, mat, tracer=True, threads=threads)
 
 
