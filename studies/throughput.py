@@ -221,8 +221,10 @@ def bare_hll_step(q, qn, dt, dx, g):
             qn[2, j, i] = q[2, j, i] - c * dn
 
 
-def bare_rate(n, steps, repeat) -> float:
-    """Cell updates per second of :func:`bare_hll_step` on an n x n wet grid (a fixed CFL-safe step)."""
+def bare_rate(n, steps, repeat, threads: int = 1) -> float:
+    """Cell updates per second of :func:`bare_hll_step` on an n x n wet grid (a fixed CFL-safe step), on
+    ``threads`` threads."""
+    numba.set_num_threads(threads)
     rng = np.random.default_rng(0)
     q = np.zeros((3, n, n))
     q[0] = 0.05 * (1.0 + 0.2 * rng.uniform(-1, 1, (n, n)))
@@ -239,6 +241,18 @@ def bare_rate(n, steps, repeat) -> float:
             a, b = b, a
         rates.append(n * n * steps / (time.perf_counter() - t0))
     return float(np.median(rates))
+
+
+def bare_threads(n, threads, steps, repeat) -> float:
+    """The bare kernel's rate on ``threads`` threads over that on one, the median of ``repeat`` pairs run back to
+    back, as :func:`paired_threads` times the solver: what this host gives two threads of a kernel that shares
+    nothing but the memory bus, the yardstick for the solver's ratio."""
+    ratios = []
+    for _ in range(repeat):
+        one = bare_rate(n, steps, 1, 1)
+        ratios.append(bare_rate(n, steps, 1, threads) / one)
+    numba.set_num_threads(1)
+    return float(np.median(ratios))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -421,16 +435,19 @@ def main(argv=None):
     print(f"\nyardstick and roof: a bare first-order shallow-water HLL kernel (studies.throughput.bare_hll_step) on "
           f"the same grids, one thread; memory bandwidth {bw / 1e9:.1f} GB/s (NumPy copy); the DFE kernel's rate "
           f"if bound by memory = bandwidth / bytes per update")
-    print(f"{'grid':>6} {'bare HLL':>9} {'o1 1thr':>8} {'o1/bare':>8} {'B/upd o1':>9} {'roof o1':>8} "
+    print(f"bare x: the bare kernel's rate on all threads over that on one (pairs back to back, as o1 x above): "
+          f"what this host gives {allt} threads of a kernel that shares nothing but the memory")
+    print(f"{'grid':>6} {'bare HLL':>9} {'bare x':>7} {'o1 1thr':>8} {'o1/bare':>8} {'B/upd o1':>9} {'roof o1':>8} "
           f"{'B/upd o2':>9} {'roof o2':>8}")
     numba.set_num_threads(1)
     for n in a.sizes:
         steps = max(20, a.steps * 256 * 256 // (n * n)) if n > 256 else a.steps
         rb = bare_rate(n, steps, a.repeat)
+        xb = bare_threads(n, allt, steps, a.repeat)
         r11 = numba_rate(n, 1, 1, steps, a.repeat)
         b1, b2 = bytes_per_update(n, 1), bytes_per_update(n, 2)
-        print(f"{n:>5}² {rb / 1e6:9.1f} {r11 / 1e6:8.1f} {r11 / rb:8.2f} {b1:9d} {bw / b1 / 1e6:8.0f} {b2:9d} "
-              f"{bw / b2 / 1e6:8.0f}")
+        print(f"{n:>5}² {rb / 1e6:9.1f} {xb:7.2f} {r11 / 1e6:8.1f} {r11 / rb:8.2f} {b1:9d} {bw / b1 / 1e6:8.0f} "
+              f"{b2:9d} {bw / b2 / 1e6:8.0f}")
     n_stage = 256 if 256 in a.sizes else min(a.sizes)
     ns_sel, ns_wet = (riemann_ns(n_stage, max(3, a.repeat), w) for w in (False, True))
     print(f"\nthe Riemann solver alone, over the {n_stage} faces of a wet moving row held contiguously (no ring, no "
