@@ -325,6 +325,119 @@ def bytes_per_update(n: int, order: int) -> int:
     return int(per)
 
 
+# ufuncs that count as floating-point operations, one an element; min, max, abs, compares and selects do not
+FLOP_UFUNCS = frozenset({np.add, np.subtract, np.multiply, np.true_divide, np.negative, np.sqrt, np.square,
+                         np.reciprocal, np.exp, np.expm1, np.log, np.tanh, np.power, np.hypot})
+# those that count as other vector operations: they cost an instruction a lane, but no roof counts them
+OTHER_UFUNCS = frozenset({np.maximum, np.minimum, np.fmax, np.fmin, np.absolute, np.greater, np.greater_equal,
+                          np.less, np.less_equal, np.equal, np.not_equal, np.logical_and, np.logical_or,
+                          np.logical_not, np.sign, np.copysign})
+
+
+class _Counted(np.ndarray):
+    """An array whose ufuncs on floating-point elements are tallied in ``_Counted.tally`` (``"flops"``, ``"other"``):
+    every operation on or producing one is counted and gives a ``_Counted`` back, so a step given its inputs as
+    ``_Counted`` arrays counts its own work, reductions included."""
+
+    tally = {"flops": 0, "other": 0}
+
+    def __array_ufunc__(self, ufunc, method, *inputs, out=None, **kwargs):
+        args = [x.view(np.ndarray) if isinstance(x, _Counted) else x for x in inputs]
+        if out is not None:
+            kwargs["out"] = tuple(o.view(np.ndarray) if isinstance(o, _Counted) else o for o in out)
+        result = getattr(ufunc, method)(*args, **kwargs)
+        arrays = [np.asarray(x) for x in args]
+        if any(a.dtype.kind == "f" for a in arrays):
+            size = arrays[0].size if method != "__call__" else np.broadcast(*arrays).size
+            key = "flops" if ufunc in FLOP_UFUNCS else ("other" if ufunc in OTHER_UFUNCS else None)
+            if key is not None:
+                _Counted.tally[key] += size
+        if out is not None:
+            return out[0] if len(out) == 1 else out
+        return _counted(result)
+
+    def __array_function__(self, func, types, args, kwargs):
+        # np.where, np.stack and the like would give plain arrays, whose later arithmetic went uncounted
+        return _counted(super().__array_function__(func, types, args, kwargs))
+
+
+def _counted(x):
+    if isinstance(x, tuple):
+        return tuple(_counted(r) for r in x)
+    return x.view(_Counted) if isinstance(x, np.ndarray) and not isinstance(x, _Counted) else x
+
+
+def ops_per_update(n: int, order: int) -> tuple[float, float]:
+    """(floating-point operations, other vector operations) per cell update of a step of the wet debris grid (after
+    20 steps of the solver, with its k relaxing by strain as the solver's runs do), counted on the NumPy twin
+    (:func:`solver.reference.step` / ``step_muscl``): every ufunc's elements, reductions included, once the inputs
+    are :class:`_Counted` arrays.  The twin computes the scheme as the kernels do, every branch of the Riemann
+    solver, the hold and the sources in select form for every face and cell; it recomputes a few things that the
+    kernels keep (velocities, a cell's signal speed), so the count is an upper estimate of the kernels' work.  An
+    unsplit second-order step counts as its two stage updates."""
+    scene, mat = wet_scene(n)
+    setup = make_setup(scene, mat, order)
+    state = initial_state(scene, mat, setup)
+    stepper = make_stepper(setup, state)
+    numba.set_num_threads(1)
+    for _ in range(20):
+        stepper.step((0, n, 0, n), 1e9)
+    c = lambda a: np.asarray(a).view(_Counted)
+    s = setup
+    args = dict(aux=c(s.aux), fx=c(s.fx), fy=c(s.fy), wall=s.wall.astype(bool), lam=c(state.lam),
+                material_k=(s.k_act, s.k_pass), mode=s.mode, tanphi=s.tanphi, sin_phi_int=s.sin_phi_int, visc=s.visc,
+                turb=s.turb, h_dry=s.h_dry, open_x=s.open_x, open_y=s.open_y, curvature=s.curvature,
+                transverse=s.transverse, tracer=s.tracer, kap_prev=c(state.kap.copy()), strain_k=s.k_strain,
+                dt_prev=state.dt_prev, h_tol=s.h_tol)
+    _Counted.tally.update(flops=0, other=0)
+    (reference.step if order == 1 else reference.step_muscl)(c(state.q.copy()), cfl=0.8, **args)
+    updates = n * n * (1 if order == 1 else 2)
+    return _Counted.tally["flops"] / updates, _Counted.tally["other"] / updates
+
+
+@numba.njit(fastmath=True, cache=True, error_model="numpy")
+def _fma_loop(y, a, b, reps):
+    """``y = a y + b`` sixteen times over each element of ``y`` (held in L1), ``reps`` times: a chain of fused
+    multiply-adds (two operations each) an element, the elements independent, so that the vector units, not the
+    loads or a chain's latency, bound the loop."""
+    for _ in range(reps):
+        for i in range(y.shape[0]):
+            v = y[i]
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            v = a * v + b
+            y[i] = v
+    return y
+
+
+def peak_flops(repeat: int) -> float:
+    """Floating-point operations per second of one thread on :func:`_fma_loop` over 256 doubles, the best of
+    ``repeat`` runs: the host's compute roof as a numba loop reaches it."""
+    numba.set_num_threads(1)
+    y = np.ones(256)
+    reps = 150_000
+    _fma_loop(y, 0.999999, 1e-7, 10)
+    rates = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        _fma_loop(y, 0.9999999, 1e-7, reps)
+        rates.append(2.0 * 16 * y.size * reps / (time.perf_counter() - t0))
+    return float(np.max(rates))
+
+
 def margin_cost(repeat: int):
     """A sand release on a 100 x 50 grid and the same release with a 16x larger dry margin (400 x 200): median wall
     s of each, and the big grid's effective rate (whole-grid cell updates per second)."""
@@ -432,9 +545,11 @@ def main(argv=None):
               f"{r2s / 1e6:9.1f} {rn / 1e6:9.2f} {r11 / rn:9.1f} {100 * rest1:5.0f} {100 * rest2:5.0f} "
               f"{100 * rest2s:5.0f}")
     bw = bandwidth()
-    print(f"\nyardstick and roof: a bare first-order shallow-water HLL kernel (studies.throughput.bare_hll_step) on "
-          f"the same grids, one thread; memory bandwidth {bw / 1e9:.1f} GB/s (NumPy copy); the DFE kernel's rate "
-          f"if bound by memory = bandwidth / bytes per update")
+    peak = peak_flops(max(3, a.repeat))
+    print(f"\nyardstick and roofs: a bare first-order shallow-water HLL kernel (studies.throughput.bare_hll_step) on "
+          f"the same grids, one thread; memory bandwidth {bw / 1e9:.1f} GB/s (NumPy copy), compute "
+          f"{peak / 1e9:.0f} GFLOP/s (a numba loop of fused multiply-adds, one thread); the DFE kernel's rate if "
+          f"bound by memory = bandwidth / bytes per update, if bound by compute = GFLOP/s / flops per update")
     print(f"bare x: the bare kernel's rate on all threads over that on one (pairs back to back, as o1 x above): "
           f"what this host gives {allt} threads of a kernel that shares nothing but the memory")
     print(f"{'grid':>6} {'bare HLL':>9} {'bare x':>7} {'o1 1thr':>8} {'o1/bare':>8} {'B/upd o1':>9} {'roof o1':>8} "
@@ -448,6 +563,17 @@ def main(argv=None):
         b1, b2 = bytes_per_update(n, 1), bytes_per_update(n, 2)
         print(f"{n:>5}² {rb / 1e6:9.1f} {xb:7.2f} {r11 / 1e6:8.1f} {r11 / rb:8.2f} {b1:9d} {bw / b1 / 1e6:8.0f} "
               f"{b2:9d} {bw / b2 / 1e6:8.0f}")
+    n_ops = min(a.sizes)
+    (f1, o1), (f2, o2) = ops_per_update(n_ops, 1), ops_per_update(n_ops, 2)
+    ridge = peak / bw
+    lower = lambda f, b: "memory" if f / b < ridge else "compute"
+    print(f"flops per cell update, counted on the NumPy twin at {n_ops}² (ops_per_update; compares, min, max and abs "
+          f"besides): first order {f1:.0f} ({o1:.0f}), second order {f2:.0f} ({o2:.0f}) a stage.  Intensity "
+          f"{f1 / b1:.2f} and {f2 / b2:.2f} flop/byte against the ridge's {ridge:.1f}: the lower roof is "
+          f"{lower(f1, b1)}'s for first order and {lower(f2, b2)}'s for second; memory {bw / b1 / 1e6:.0f} and "
+          f"{bw / b2 / 1e6:.0f} M/s, compute {peak / f1 / 1e6:.0f} and {peak / f2 / 1e6:.0f}.  At {r11 / 1e6:.1f} "
+          f"M/s first order reaches {100 * r11 * b1 / bw:.0f} % of the memory roof and {100 * r11 * f1 / peak:.0f} % "
+          f"of the compute roof.")
     n_stage = 256 if 256 in a.sizes else min(a.sizes)
     ns_sel, ns_wet = (riemann_ns(n_stage, max(3, a.repeat), w) for w in (False, True))
     print(f"\nthe Riemann solver alone, over the {n_stage} faces of a wet moving row held contiguously (no ring, no "

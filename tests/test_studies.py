@@ -120,3 +120,17 @@ def test_the_radial_reference_conserves_volume_and_keeps_a_lake_at_rest():
     exact = 0.3 + 2 * np.sqrt(9.81) * 0.1
     fronts = [r[h > 1e-6].max() for r, h in (radial_dam_break(1.0, 0.3, 0.0, 0.1, 1.5, n=n) for n in (500, 2000))]
     assert fronts[0] < fronts[1] < exact and exact - fronts[1] < 0.07
+
+
+def test_the_throughput_study_counts_the_operations_of_numpy_code():
+    """``studies.throughput._Counted`` tallies every element of a ufunc on floats, through ``np.where`` and
+    reductions, and nothing of index or boolean arithmetic: a computation with a known count gives it exactly."""
+    from studies.throughput import _Counted
+
+    x = np.linspace(0.0, 1.0, 50).view(_Counted)
+    _Counted.tally.update(flops=0, other=0)
+    y = np.where(x > 0.5, x * 2.0, x)           # 50 compares, 50 multiplies
+    z = np.sqrt(y * y + 1.0).max()              # 150 operations, a reduction of 50
+    idx = np.arange(50) * 2                     # integers: not counted
+    assert idx[-1] == 98 and z == pytest.approx(math.sqrt(5.0))
+    assert _Counted.tally == {"flops": 200, "other": 100}
