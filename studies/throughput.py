@@ -17,8 +17,10 @@ first order), the cost of each pore-pressure model: the run's rate with λ const
 flags and relaxation, no ramp) and with the dilatancy model (solver.dilatancy: transport of hm and hλ by the step's
 mass fluxes and the source step), and the model's own kernels timed alone, in ns per cell update.  A third table
 sets the first-order rate beside an in-run yardstick, a bare first-order shallow-water HLL kernel written plainly in
-numba (:func:`bare_hll_step`), and beside the memory roof: the machine's bandwidth (a NumPy copy) over the bytes a
-cell update must move (:func:`bytes_per_update`).  A line gives the floor of a first-order face pass: the Riemann
+numba (:func:`bare_hll_step`), timed on one and all threads in pairs as the solver is (:func:`bare_threads`), and
+beside the two roofs: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move
+(:func:`bytes_per_update`), and its compute rate (a numba loop of fused multiply-adds, :func:`peak_flops`) over the
+floating-point operations of a cell update, counted on the NumPy twin (:func:`ops_per_update`).  A line gives the floor of a first-order face pass: the Riemann
 solver alone over a contiguous row (:func:`riemann_ns`).  A fourth table gives where a first-order step's time goes:
 the step cut after each of its stages (:func:`stage_costs`).  A line then gives what a 16x larger dry margin costs
 (the active box skips dry cells), and one the rates of a real scene, the USGS flume (:func:`real_scene_rates`).  The
