@@ -289,12 +289,13 @@ def set_uniform(q, lam, value, j0, j1, i0, i1):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def record_rest(q, lam, was_moving, lam_at_rest, h_dry, j0, j1, i0, i1):
-    """λ of each wet cell at the step it came to rest (moving before, at rest now)."""
+    """λ of each wet cell at the step it came to rest (moving before, at rest now).  Selects over row views indexed
+    from 0, which vectorise (a signed index ``i0 + ii`` kept the loop scalar)."""
     for jj in prange(j1 - j0):
         j = np.int64(j0 + jj)
-        for ii in range(i1 - i0):
-            i = np.int64(i0 + ii)
-            moving = q[H, j, i] > h_dry and (q[HU, j, i] != 0.0 or q[HV, j, i] != 0.0)
-            if was_moving[j, i] != 0 and not moving:
-                lam_at_rest[j, i] = lam[j, i]
-            was_moving[j, i] = 1 if moving else 0
+        h, mx, my = q[H, j, i0:i1], q[HU, j, i0:i1], q[HV, j, i0:i1]
+        lm, was, at_rest = lam[j, i0:i1], was_moving[j, i0:i1], lam_at_rest[j, i0:i1]
+        for i in range(i1 - i0):
+            moving = (h[i] > h_dry) & ((mx[i] != 0.0) | (my[i] != 0.0))
+            at_rest[i] = lm[i] if (was[i] != 0) & (not moving) else at_rest[i]
+            was[i] = np.uint8(1) if moving else np.uint8(0)
