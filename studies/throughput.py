@@ -405,22 +405,8 @@ def _fma_loop(y, a, b, reps):
     for _ in range(reps):
         for i in range(y.shape[0]):
             v = y[i]
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
-            v = a * v + b
+            for _ in range(16):         # unrolled in full by LLVM, then vectorised over i
+                v = a * v + b
             y[i] = v
     return y
 
