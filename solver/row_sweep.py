@@ -911,9 +911,10 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
     Each row steps only the columns near the mass (:func:`_row_ranges`); the box's rows go in up to ``nthreads``
     chunks of about equal cost (:func:`_row_chunks`) and the columns in strips of TW, one task a chunk and strip.
     On the USGS flume and the Kot avalanche the rows step under half of the box's cells (``docs/kernels.md``); a
-    grid wet throughout steps every cell.  Writes the per-row statistics (the ``ST_*`` columns of :mod:`solver.state`, reduced over the strips into
-    ``stats``) and the per-y-face ``max |S| L/A`` into ``rate_y[j0 .. j1]``; with
-    ``strain_k > 0`` the new k into ``kap_out``; with ``keep_mass_flux`` the mass flux h v_n of every x face of the
+    grid wet throughout steps every cell.  Writes the per-row statistics (the ``ST_*`` columns of
+    :mod:`solver.state`, reduced over the strips into ``stats``) and the per-y-face ``max |S| L/A`` into
+    ``rate_y[j0 .. j1]``; with ``strain_k > 0`` the new k into ``kap_out``; with ``keep_mass_flux`` the mass flux
+    h v_n of every x face of the
     box into ``mfx[j, f]`` (face f between columns f-1 and f) and of every y face into ``mfy[f, i]``, for what
     carries its own fields with the flow (:mod:`solver.dilatancy`).  ``dt = 0`` computes only the rates (and
     ``qn = q``).  ``upto < UPTO_ALL`` stops every row after that stage, to time the stages (then nothing of the
