@@ -914,11 +914,10 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
     grid wet throughout steps every cell.  Writes the per-row statistics (the ``ST_*`` columns of
     :mod:`solver.state`, reduced over the strips into ``stats``) and the per-y-face ``max |S| L/A`` into
     ``rate_y[j0 .. j1]``; with ``strain_k > 0`` the new k into ``kap_out``; with ``keep_mass_flux`` the mass flux
-    h v_n of every x face of the
-    box into ``mfx[j, f]`` (face f between columns f-1 and f) and of every y face into ``mfy[f, i]``, for what
-    carries its own fields with the flow (:mod:`solver.dilatancy`).  ``dt = 0`` computes only the rates (and
-    ``qn = q``).  ``upto < UPTO_ALL`` stops every row after that stage, to time the stages (then nothing of the
-    step's output is a result)."""
+    h v_n of every x face of the box into ``mfx[j, f]`` (face f between columns f-1 and f) and of every y face
+    into ``mfy[f, i]``, for what carries its own fields with the flow (:mod:`solver.dilatancy`).  ``dt = 0``
+    computes only the rates (and ``qn = q``).  ``upto < UPTO_ALL`` stops every row after that stage, to time the
+    stages (then nothing of the step's output is a result)."""
     t0 = i0 // TW
     nt = (i1 - 1) // TW + 1 - t0
     rng = _row_ranges(q, j0, j1, i0, i1, not keep_mass_flux)
