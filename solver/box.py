@@ -48,3 +48,18 @@ def copy_box(src, dst, j0, j1, i0, i1, nfield):
             s = src[f, j, i0:i1]
             for i in range(i1 - i0):
                 d[i] = s[i]
+
+
+@njit(parallel=True, cache=True, error_model="numpy")
+def copy_rows(src, dst, cols, j0, j1, nfield):
+    """``dst[:nfield]`` = ``src[:nfield]`` over the columns ``cols[j, 0] .. cols[j, 1] - 1`` of each row j0 ..
+    j1-1: what a first-order step stepped (:func:`solver.row_sweep.step_rows`), through row views as
+    :func:`copy_box`."""
+    for jj in prange(j1 - j0):
+        j = np.int64(j0 + jj)
+        a, b = cols[j, 0], cols[j, 1]
+        for f in range(nfield):
+            d = dst[f, j, a:b]
+            s = src[f, j, a:b]
+            for i in range(b - a):
+                d[i] = s[i]

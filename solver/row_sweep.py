@@ -766,12 +766,14 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, rng, rbase, ja, jb, fir
         if do_y and j == ny - 1 and open_y_hi:
             out += _edge_dot(St, _srow(t, ny, ny), lc, mc, G, gN)
         st[ST_OUT] = out
+        # only the stepped columns: the others are the state's already in qn and kap_out, and the caller copies
+        # only these (a copy of the whole box cost as much as the step's update on the USGS flume)
         for f in range(4 if tracer else 3):
-            for n in range(mt):
-                qn[f, j, _u(ca + n)] = O[_u(f * W + la + n)]
+            for n in range(mc):
+                qn[f, j, _u(cc + n)] = O[_u(f * W + lc + n)]
         if strain_k > 0.0:
-            for n in range(mt):
-                kap_out[j, _u(ca + n)] = K[_u(k0 + K_K * W + la + n)]
+            for n in range(mc):
+                kap_out[j, _u(cc + n)] = K[_u(k0 + K_K * W + lc + n)]
 
 
 @njit(**_JIT)
@@ -905,7 +907,7 @@ def _row_chunks(rng, j0, j1, nchunk):
 def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi_int, visc, turb, h_dry, h_tol,
               h_film, open_x_lo, open_x_hi, open_y_lo, open_y_hi, do_y, curvature, transverse, tracer, strain_k,
               dt_prev, dt, j0, j1, i0, i1, nthreads, stats_t, rate_y_t, stats, rate_y, keep_mass_flux, mfx, mfy,
-              upto=UPTO_ALL):
+              cols, upto=UPTO_ALL):
     """One first-order step ``qn = q + dt L(q)`` with sources over the box ``[j0, j1) x [i0, i1)``.
 
     Each row steps only the columns near the mass (:func:`_row_ranges`); the box's rows go in up to ``nthreads``
@@ -915,12 +917,19 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
     :mod:`solver.state`, reduced over the strips into ``stats``) and the per-y-face ``max |S| L/A`` into
     ``rate_y[j0 .. j1]``; with ``strain_k > 0`` the new k into ``kap_out``; with ``keep_mass_flux`` the mass flux
     h v_n of every x face of the box into ``mfx[j, f]`` (face f between columns f-1 and f) and of every y face
-    into ``mfy[f, i]``, for what carries its own fields with the flow (:mod:`solver.dilatancy`).  ``dt = 0``
+    into ``mfy[f, i]``, for what carries its own fields with the flow (:mod:`solver.dilatancy`).  ``qn`` and
+    ``kap_out`` are written only over the columns each row steps, which go into ``cols[j]`` as (first, end): the
+    caller copies those into the state (:func:`solver.box.copy_rows`); elsewhere in the box the step leaves the
+    state as it is, and ``qn`` and ``kap_out`` already hold it from the last step that stepped them.  (So k stays
+    as it was in a cell no step has stepped, where the whole box made it a dry cell's; a cell is always stepped
+    while dry before mass reaches it.)  ``dt = 0``
     computes only the rates (and ``qn = q``).  ``upto < UPTO_ALL`` stops every row after that stage, to time the
     stages (then nothing of the step's output is a result)."""
     t0 = i0 // TW
     nt = (i1 - 1) // TW + 1 - t0
     rng = _row_ranges(q, j0, j1, i0, i1, not keep_mass_flux)
+    for j in range(j0, j1):
+        cols[j, 0], cols[j, 1] = rng[j - j0 + 2, U0], rng[j - j0 + 2, U0 + 1]
     bounds = _row_chunks(rng, j0, j1, max(1, min(nthreads, j1 - j0)))
     nchunk = bounds.shape[0] - 1
     for k in prange(nchunk * nt):

@@ -29,7 +29,7 @@ import math
 import numba
 import numpy as np
 
-from .box import copy_box
+from .box import copy_box, copy_rows
 from .muscl import cell_coefficients, update, x_fluxes, x_holds, y_fluxes, y_holds
 from .plan import Setup, State
 from .row_sweep import UPTO_ALL, n_strips, pack_static, step_rows
@@ -76,7 +76,9 @@ class FirstOrder(_Stepper):
         self.static = pack_static(setup.aux, setup.fx, setup.fy, setup.wall)
         self.stats_t = np.zeros((n_strips(nx), ny, NSTAT))
         self.rate_y_t = np.zeros((n_strips(nx), ny + 1))
-        self.kap_next = np.ones((ny, nx)) if setup.k_strain > 0.0 else np.ones((1, 1))
+        # kap_next starts as the state's k, since a step writes it only where it steps (as it writes qn)
+        self.kap_next = state.kap.copy() if setup.k_strain > 0.0 else np.ones((1, 1))
+        self.cols = np.zeros((ny, 2), np.int64)       # the columns each row of the last step stepped
         self.rate_prev = None
 
     def advance(self, box, dt: float, upto: int = UPTO_ALL):
@@ -89,7 +91,7 @@ class FirstOrder(_Stepper):
                   s.sin_phi_int, s.visc, s.turb, s.h_dry, s.h_tol, s.h_film, s.open_x[0], s.open_x[1], s.open_y[0],
                   s.open_y[1], s.do_y, s.curvature, s.transverse, s.tracer, s.k_strain, q.dt_prev, dt, j0, j1, i0, i1,
                   numba.get_num_threads(), p.stats_t, p.rate_y_t, p.stats, p.rate_y, p.keep_mass_flux, p.mfx, p.mfy,
-                  upto)
+                  p.cols, upto)
         st = p.stats[j0:j1]
         rate = float(st[:, ST_RATE_X].max()) + (float(p.rate_y[j0:j1 + 1].max()) if s.do_y else 0.0)
         return dt * float(st[:, ST_OUT].sum()), float(st[:, ST_HMIN].min()) >= 0.0, rate
@@ -99,11 +101,13 @@ class FirstOrder(_Stepper):
         return self.advance(box, 0.0)[2]
 
     def accept(self, box, dt: float) -> None:
-        """Make the trial step the state, with the k it relaxed to when k follows a mobilisation strain."""
-        super().accept(box, dt)
+        """Make the trial step the state, with the k it relaxed to when k follows a mobilisation strain: only the
+        columns each row stepped, since the step changed nothing else (:func:`solver.row_sweep.step_rows`)."""
+        j0, j1 = box[0], box[1]
+        copy_rows(self.qn, self.state.q, self.cols, j0, j1, self.setup.fields)
         if self.setup.k_strain > 0.0:
-            j0, j1, i0, i1 = box
-            self.state.kap[j0:j1, i0:i1] = self.kap_next[j0:j1, i0:i1]
+            copy_rows(self.kap_next[None], self.state.kap[None], self.cols, j0, j1, 1)
+        self.state.dt_prev = dt
 
     def step(self, box, dt_limit: float):
         """Choose dt (at most ``dt_limit``), advance, redo or halve as needed, accept; returns (dt, outflow)."""

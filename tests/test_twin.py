@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 from solver import Material, Scene, Terrain
 from solver import reference as ref
+from solver.box import active_box, box_after_step
 from solver.plan import initial_state, make_setup
 from solver.row_sweep import CHUNK, TW
 from solver.state import H, HL, HU, HV, ST_CHANGED, ST_HMIN, ST_IHI, ST_ILO, ST_KE, ST_MOVING
@@ -176,6 +177,14 @@ def test_first_order_stepping_only_near_the_mass(threads):
     _check_first_order(sc, mat, tracer=True, threads=threads)
 
 
+def _wet_kap(sc):
+    """The k of a previous step: any k in wet cells, a dry cell's (1, the switching mode's) elsewhere, which every
+    step gives a cell it steps while dry.  The sweep leaves k as it is where it does not step, so a k that no step
+    could have left in a dry cell would stay there (the whole-box sweep would make it 1)."""
+    kap = np.random.default_rng(5).uniform(0.8, 4.0, sc.depth.shape)
+    return np.where(sc.depth > 0.0, kap, 1.0)
+
+
 def test_stepping_only_near_the_mass_changes_no_bit():
     """The same step over the whole box (a stepper that keeps the mass fluxes steps every column) gives the same
     state, k, rates and statistics bit for bit."""
@@ -183,7 +192,7 @@ def test_stepping_only_near_the_mass_changes_no_bit():
     mat = dataclasses.replace(mat0, k_strain=0.05, rheology="mixture")
     out = []
     for whole in (False, True):
-        setup, state = _prepare(sc, mat, 1, True, np.random.default_rng(5).uniform(0.8, 4.0, sc.depth.shape), 2e-3)
+        setup, state = _prepare(sc, mat, 1, True, _wet_kap(sc), 2e-3)
         stepper = FirstOrder(setup, state, keep_mass_flux=whole)
         box = (0, setup.shape[0], 0, setup.shape[1])
         rate = stepper.rate(box)
@@ -193,6 +202,28 @@ def test_stepping_only_near_the_mass_changes_no_bit():
     assert ra == rb
     for a, b in ((qa, qb), (ka, kb), (sa, sb), (ya, yb)):
         np.testing.assert_array_equal(a, b)
+
+
+def test_stepping_only_near_the_mass_changes_no_bit_over_many_steps():
+    """Runs of 40 steps, the box following the mass: the sweep writes the new state and k only where it stepped and
+    the stepper copies only those columns into the state, so everywhere else the state stays as the last step that
+    stepped it left it; the whole-box sweep gives the same states and k bit for bit, step by step."""
+    sc, mat0 = _patchy_case()
+    mat = dataclasses.replace(mat0, k_strain=0.05, rheology="mixture")
+    runs = []
+    for whole in (False, True):
+        setup, state = _prepare(sc, mat, 1, True, _wet_kap(sc), 2e-3)
+        stepper = FirstOrder(setup, state, keep_mass_flux=whole)
+        box = active_box(state.q[0], 2)
+        states = []
+        for _ in range(40):
+            stepper.step(box, 1e9)
+            states.append((state.q.copy(), state.kap.copy()))
+            box = box_after_step(stepper.stats, box, setup.shape, 2)
+        runs.append(states)
+    for (qa, ka), (qb, kb) in zip(*runs):
+        np.testing.assert_array_equal(qa, qb)
+        np.testing.assert_array_equal(ka, kb)
 
 def test_first_order_on_a_moving_grid_with_a_few_resting_cells():
     """The row sweep decides the static hold only in chunks of faces that touch a fluid cell at rest
