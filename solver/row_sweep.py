@@ -767,7 +767,7 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, rng, rbase, ja, jb, fir
             out += _edge_dot(St, _srow(t, ny, ny), lc, mc, G, gN)
         st[ST_OUT] = out
         # only the stepped columns: the others are the state's already in qn and kap_out, and the caller copies
-        # only these (a copy of the whole box cost as much as the step's update on the USGS flume)
+        # only these (writing and copying the whole box moved several MB a step on the USGS flume, docs/kernels.md)
         for f in range(4 if tracer else 3):
             for n in range(mc):
                 qn[f, j, _u(cc + n)] = O[_u(f * W + lc + n)]
@@ -922,8 +922,7 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
     caller copies those into the state (:func:`solver.box.copy_rows`); elsewhere in the box the step leaves the
     state as it is, and ``qn`` and ``kap_out`` already hold it from the last step that stepped them.  (So k stays
     as it was in a cell no step has stepped, where the whole box made it a dry cell's; a cell is always stepped
-    while dry before mass reaches it.)  ``dt = 0``
-    computes only the rates (and ``qn = q``).  ``upto < UPTO_ALL`` stops every row after that stage, to time the
+    while dry before mass reaches it.)  ``dt = 0`` computes only the rates (and ``qn = q`` where it steps).  ``upto < UPTO_ALL`` stops every row after that stage, to time the
     stages (then nothing of the step's output is a result)."""
     t0 = i0 // TW
     nt = (i1 - 1) // TW + 1 - t0
