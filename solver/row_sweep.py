@@ -922,8 +922,9 @@ def step_rows(q, qn, lam, kap, kap_out, St, k_act, k_pass, mode, tanphi, sin_phi
     caller copies those into the state (:func:`solver.box.copy_rows`); elsewhere in the box the step leaves the
     state as it is, and ``qn`` and ``kap_out`` already hold it from the last step that stepped them.  (So k stays
     as it was in a cell no step has stepped, where the whole box made it a dry cell's; a cell is always stepped
-    while dry before mass reaches it.)  ``dt = 0`` computes only the rates (and ``qn = q`` where it steps).  ``upto < UPTO_ALL`` stops every row after that stage, to time the
-    stages (then nothing of the step's output is a result)."""
+    while dry before mass reaches it.)  ``dt = 0`` computes only the rates (and ``qn = q`` where it steps).
+    ``upto < UPTO_ALL`` stops every row after that stage, to time the stages (then nothing of the step's output is
+    a result)."""
     t0 = i0 // TW
     nt = (i1 - 1) // TW + 1 - t0
     rng = _row_ranges(q, j0, j1, i0, i1, not keep_mass_flux)
