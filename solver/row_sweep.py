@@ -17,7 +17,7 @@ primitives, two rows of coefficients and two rows of y-face fluxes, and per grid
    the resistances), and reduces its statistics.
 
 Each row steps only the columns near the mass, and gathers and takes the coefficients of only the columns its
-stages read (:func:`_row_ranges`); the other columns of the box are copied.
+stages read (:func:`_row_ranges`); the other columns of the box are left as they are.
 
 Layout, which is what makes the loops vectorise: the columns are cut into strips of ``TW`` cells, and every
 scratch row of a strip, as well as every row of the static fields (gravity, curvature, areas, wall flag, face
@@ -678,8 +678,9 @@ def _strip_rows(q, qn, lam, kap, kap_out, St, t, ca, mt, rng, rbase, ja, jb, fir
 
     Row r steps the columns ``rng[r - rbase, U0:U0+2]`` and gathers and takes the coefficients of the wider ones
     its neighbours' stages need (:func:`_row_ranges`).  The box columns it does not step hold no mass within two
-    cells, so the step would leave them as they are: they are copied (:func:`_outside_row`), and the row's
-    statistics run over all the box columns, as if they had been stepped."""
+    cells, so the step would leave them as they are: only the row's statistics read them, copied into its output
+    row (:func:`_outside_row`), so that those run over all the box columns, as if they had been stepped; the new
+    state and k are written over the stepped columns only."""
     ny, nx = q.shape[1], q.shape[2]
     cb = ca + mt
     la = ca - t * TW + 2
