@@ -20,9 +20,9 @@ sets the first-order rate beside an in-run yardstick, a bare first-order shallow
 numba (:func:`bare_hll_step`), timed on one and all threads in pairs as the solver is (:func:`bare_threads`), and
 beside the two roofs: the machine's bandwidth (a NumPy copy) over the bytes a cell update must move
 (:func:`bytes_per_update`), and its compute rate (a numba loop of fused multiply-adds, :func:`peak_flops`) over the
-floating-point operations of a cell update, counted on the NumPy twin (:func:`ops_per_update`).  A line gives the floor of a first-order face pass: the Riemann
-solver alone over a contiguous row (:func:`riemann_ns`).  A fourth table gives where a first-order step's time goes:
-the step cut after each of its stages (:func:`stage_costs`).  A line then gives what a 16x larger dry margin costs
+floating-point operations of a cell update, counted on the NumPy twin (:func:`ops_per_update`).  A line gives the
+floor of a first-order face pass: the Riemann solver alone over a contiguous row (:func:`riemann_ns`).  A fourth
+table gives where a first-order step's time goes: the step cut after each of its stages (:func:`stage_costs`).  A line then gives what a 16x larger dry margin costs
 (the active box skips dry cells), and one the rates of a real scene, the USGS flume (:func:`real_scene_rates`).  The
 rates are whole runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone
 for the CFL bound and the copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 %
@@ -448,7 +448,7 @@ def real_scene_rates(repeat: int) -> tuple[tuple[int, int], float, int, float, f
     """The USGS flume at the paper's 0.25 m with the paper's closure, run to rest on one thread: (grid shape,
     median wall s, steps, active-box cell updates per second, whole-grid cell updates per second).  The box is the
     rectangle around the mass; within it the first-order sweep steps only the columns near the mass
-    (:func:`solver.row_sweep._row_ranges`), so both rates count cells the sweep copied rather than stepped."""
+    (:func:`solver.row_sweep._row_ranges`), so both rates count cells the sweep left as they were."""
     from .experiments import EXPERIMENTS
 
     numba.set_num_threads(1)

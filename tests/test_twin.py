@@ -185,15 +185,23 @@ def _wet_kap(sc):
     return np.where(sc.depth > 0.0, kap, 1.0)
 
 
-def test_stepping_only_near_the_mass_changes_no_bit():
-    """The same step over the whole box (a stepper that keeps the mass fluxes steps every column) gives the same
-    state, k, rates and statistics bit for bit."""
+def _near_and_whole_steppers():
+    """The patchy case with k relaxing by strain, twice: a first-order stepper that steps only near the mass, and one
+    that keeps the mass fluxes and so steps every column of the box; each as (setup, state, stepper)."""
     sc, mat0 = _patchy_case()
     mat = dataclasses.replace(mat0, k_strain=0.05, rheology="mixture")
     out = []
     for whole in (False, True):
         setup, state = _prepare(sc, mat, 1, True, _wet_kap(sc), 2e-3)
-        stepper = FirstOrder(setup, state, keep_mass_flux=whole)
+        out.append((setup, state, FirstOrder(setup, state, keep_mass_flux=whole)))
+    return out
+
+
+def test_stepping_only_near_the_mass_changes_no_bit():
+    """The same step over the whole box (a stepper that keeps the mass fluxes steps every column) gives the same
+    state, k, rates and statistics bit for bit."""
+    out = []
+    for setup, state, stepper in _near_and_whole_steppers():
         box = (0, setup.shape[0], 0, setup.shape[1])
         rate = stepper.rate(box)
         res = stepper.advance(box, 0.8 / rate)
@@ -208,12 +216,8 @@ def test_stepping_only_near_the_mass_changes_no_bit_over_many_steps():
     """Runs of 40 steps, the box following the mass: the sweep writes the new state and k only where it stepped and
     the stepper copies only those columns into the state, so everywhere else the state stays as the last step that
     stepped it left it; the whole-box sweep gives the same states and k bit for bit, step by step."""
-    sc, mat0 = _patchy_case()
-    mat = dataclasses.replace(mat0, k_strain=0.05, rheology="mixture")
     runs = []
-    for whole in (False, True):
-        setup, state = _prepare(sc, mat, 1, True, _wet_kap(sc), 2e-3)
-        stepper = FirstOrder(setup, state, keep_mass_flux=whole)
+    for setup, state, stepper in _near_and_whole_steppers():
         box = active_box(state.q[0], 2)
         states = []
         for _ in range(40):
