@@ -24,10 +24,11 @@ floating-point operations of a cell update, counted on the NumPy twin (:func:`op
 floor of a first-order face pass: the Riemann solver alone over a contiguous row (:func:`riemann_ns`).  A fourth
 table gives where a first-order step's time goes: the step cut after each of its stages (:func:`stage_costs`).  A
 line then gives what a 16x larger dry margin costs (the active box skips dry cells), and one the rates of a real
-scene, the USGS flume (:func:`real_scene_rates`).  The rates are whole runs of ``simulate``: they include the first step's extra sweep for its wave speeds, steps redone
-for the CFL bound and the copy of each new state.  Ratios are computed within this run only; the host drifts 15-20 %
-between runs.  The study says whether it compiled the first-order step or loaded it from numba's cache, since the
-two run different copies of the machine code (:func:`kernel_origin`).
+scene, the USGS flume (:func:`real_scene_rates`).  The rates are whole runs of ``simulate``: they include the first
+step's extra sweep for its wave speeds, steps redone for the CFL bound and the copy of each new state.  Ratios are
+computed within this run only; the host drifts 15-20 % between runs.  The study says whether it compiled the
+first-order step or loaded it from numba's cache, since the two run different copies of the machine code
+(:func:`kernel_origin`).
 """
 
 from __future__ import annotations
